@@ -1,0 +1,2 @@
+pub mod mie;
+pub mod plot;
