@@ -1,1 +1,44 @@
-fn main() {}
+//! The `microscatter` command-line program.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Microstructure to appearance: Lorenz-Mie media, microfacet BRDFs and a path tracer.
+#[derive(Parser)]
+#[command(name = "microscatter", version, about, long_about = None)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Lorenz-Mie scattering by one sphere, or a JSON batch of spheres.
+    Mie(cli::mie::MieArgs),
+    /// Write charts (SVG and PNG).
+    Plot(cli::plot::PlotArgs),
+    /// Time the hot kernels (see BENCHMARKS.md).
+    Bench(cli::bench::BenchArgs),
+    /// The main job: compute the reference results and write every chart.
+    Demo(cli::demo::DemoArgs),
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match args.command {
+        Command::Mie(a) => cli::mie::run(a),
+        Command::Plot(a) => cli::plot::run(a),
+        Command::Bench(a) => cli::bench::run(a),
+        Command::Demo(a) => cli::demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

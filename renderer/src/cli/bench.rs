@@ -1,0 +1,170 @@
+//! `microscatter bench`: time the hot kernels on fixed workloads.
+//!
+//! The workloads are the ones of BENCHMARKS.md and `benches/peers/`, so our numbers and
+//! the peers' are measured the same way: seconds per call, the median of several
+//! repeats, each repeat long enough (>= 0.2 s, 0.02 s with `--quick`) to swamp the clock.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use clap::{Args, ValueEnum};
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde_json::json;
+
+use microscatter::mie::{Amplitudes, MieSolver};
+
+use super::CliResult;
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Suite {
+    /// Lorenz-Mie workloads at m = 1.5 + 0.01i.
+    Mie,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Which suite to run.
+    #[arg(value_enum, default_value = "mie")]
+    suite: Suite,
+    /// Print JSON (for benches/peers/run.sh) instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Short repeats: a smoke test of the harness, not a measurement.
+    #[arg(long)]
+    quick: bool,
+    /// Run only the workloads whose names contain this text.
+    #[arg(long)]
+    only: Option<String>,
+}
+
+/// Seconds per call: median over `repeats` runs of enough calls to fill `min_time`.
+fn time_per_call(min_time: Duration, repeats: usize, mut f: impl FnMut()) -> f64 {
+    f(); // warm up caches and buffers
+    let mut calls = 1usize;
+    loop {
+        let t = Instant::now();
+        for _ in 0..calls {
+            f();
+        }
+        if t.elapsed() >= min_time / 4 || calls > 1 << 30 {
+            break;
+        }
+        calls *= 2;
+    }
+    let calls = ((calls as f64) * 4.0).ceil() as usize;
+    let mut samples: Vec<f64> = (0..repeats)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..calls {
+                f();
+            }
+            t.elapsed().as_secs_f64() / calls as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+pub struct Workload {
+    pub name: &'static str,
+    pub what: &'static str,
+    pub seconds: f64,
+}
+
+/// Run the Mie suite; `min_time` per repeat.
+pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<Workload> {
+    let wanted = |name: &str| only.is_none_or(|o| name.contains(o));
+    let m = Complex64::new(1.5, 0.01);
+    let mut solver = MieSolver::new();
+    let mut out = Vec::new();
+    for (name, what, x) in [
+        ("q_x10", "Q_ext, Q_sca, Q_back, g at x = 10", 10.0),
+        ("q_x1e3", "Q_ext, Q_sca, Q_back, g at x = 1000", 1e3),
+        ("q_x1e5", "Q_ext, Q_sca, Q_back, g at x = 1e5", 1e5),
+    ] {
+        if !wanted(name) {
+            continue;
+        }
+        let seconds = time_per_call(min_time, repeats, || {
+            black_box(solver.solve(black_box(m), black_box(x)).unwrap().efficiencies());
+        });
+        out.push(Workload { name, what, seconds });
+    }
+
+    let mu: Vec<f64> = (0..1000).map(|i| -1.0 + 2.0 * i as f64 / 999.0).collect();
+    let mut amps = vec![Amplitudes::default(); mu.len()];
+    if wanted("s_1000_x1e3") {
+    let seconds = time_per_call(min_time, repeats, || {
+        let series = solver.solve(m, 1e3).unwrap();
+        series.amplitudes_into(black_box(&mu), &mut amps);
+        black_box(&amps);
+    });
+    out.push(Workload { name: "s_1000_x1e3", what: "S1, S2 at 1000 angles, x = 1000 (incl. a_n, b_n)", seconds });
+    }
+
+    let xs: Vec<f64> = (0..10_000).map(|i| 1.0 + 99.0 * i as f64 / 9_999.0).collect();
+    if wanted("spheres_10k") {
+    let seconds = time_per_call(min_time, repeats, || {
+        for &x in &xs {
+            black_box(solver.solve(m, x).unwrap().efficiencies());
+        }
+    });
+    out.push(Workload { name: "spheres_10k", what: "10,000 spheres, x in [1, 100], one thread", seconds });
+    }
+    if !wanted("spheres_10k_parallel") {
+        return out;
+    }
+
+    let seconds = time_per_call(min_time, repeats, || {
+        let sum: f64 = xs
+            .par_iter()
+            .map_init(MieSolver::new, |s, &x| s.solve(m, x).unwrap().efficiencies().qext)
+            .sum();
+        black_box(sum);
+    });
+    out.push(Workload {
+        name: "spheres_10k_parallel",
+        what: "10,000 spheres, x in [1, 100], rayon (all cores)",
+        seconds,
+    });
+    out
+}
+
+pub fn run(args: BenchArgs) -> CliResult {
+    let (min_time, repeats) =
+        if args.quick { (Duration::from_millis(20), 3) } else { (Duration::from_millis(200), 7) };
+    let Suite::Mie = args.suite;
+    let results = mie_suite(min_time, repeats, args.only.as_deref());
+    if args.json {
+        let workloads: serde_json::Map<String, serde_json::Value> = results
+            .iter()
+            .map(|w| (w.name.to_string(), json!({"seconds": w.seconds, "what": w.what})))
+            .collect();
+        let doc = json!({
+            "workloads": workloads,
+            "threads": rayon::current_num_threads(),
+            "quick": args.quick,
+        });
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap());
+    } else {
+        println!("{:<22} {:>14}  what", "workload", "time/call");
+        for w in &results {
+            println!("{:<22} {:>14}  {}", w.name, format_seconds(w.seconds), w.what);
+        }
+        println!("(median of {repeats} repeats; rayon threads: {})", rayon::current_num_threads());
+    }
+    Ok(())
+}
+
+pub fn format_seconds(s: f64) -> String {
+    if s < 1e-6 {
+        format!("{:.1} ns", s * 1e9)
+    } else if s < 1e-3 {
+        format!("{:.2} µs", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.3} ms", s * 1e3)
+    } else {
+        format!("{s:.3} s")
+    }
+}

@@ -1,0 +1,10 @@
+//! Subcommands of the `microscatter` program, one file each.
+
+pub mod bench;
+pub mod demo;
+pub mod mie;
+pub mod plot;
+
+/// Errors of the command-line program: a message for the user, already naming the
+/// file, field and value involved.
+pub type CliResult = Result<(), String>;

@@ -1,0 +1,146 @@
+//! Batches of spheres read from JSON: validation that names the case and field, and
+//! parallel evaluation that keeps input order.
+//!
+//! Input: a JSON array of objects `{"m": [re, im], "x": x, "angles_deg": [..]}`
+//! (`angles_deg` optional, each in `[0, 180]`). Output: one [`BatchResult`] per case.
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::Value;
+
+use super::series::{validate, MieSolver};
+
+/// One validated case of a batch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchCase {
+    pub m: Complex64,
+    pub x: f64,
+    pub angles_deg: Vec<f64>,
+}
+
+/// The result of one case, in the batch output schema.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BatchResult {
+    pub qext: f64,
+    pub qsca: f64,
+    pub qabs: f64,
+    pub qback: f64,
+    pub g: f64,
+    pub n_terms: usize,
+    /// `S1` at each requested angle as `[re, im]`.
+    pub s1: Vec<[f64; 2]>,
+    /// `S2` at each requested angle as `[re, im]`.
+    pub s2: Vec<[f64; 2]>,
+}
+
+/// A batch that failed validation: which case, which field, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchError {
+    /// Index of the case in the input array (0-based), `None` for the batch as a whole.
+    pub case: Option<usize>,
+    pub field: String,
+    pub message: String,
+}
+
+impl std::fmt::Display for BatchError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.case {
+            Some(i) => write!(f, "case {i}, field \"{}\": {}", self.field, self.message),
+            None => write!(f, "{}: {}", self.field, self.message),
+        }
+    }
+}
+
+impl std::error::Error for BatchError {}
+
+const KNOWN_FIELDS: [&str; 3] = ["m", "x", "angles_deg"];
+
+/// Parse and validate a whole batch from JSON text. Nothing is computed unless every
+/// case is valid.
+pub fn parse_batch(json: &str) -> Result<Vec<BatchCase>, BatchError> {
+    let whole = |message: String| BatchError { case: None, field: "batch".into(), message };
+    let value: Value =
+        serde_json::from_str(json).map_err(|e| whole(format!("not valid JSON: {e}")))?;
+    let Value::Array(items) = value else {
+        return Err(whole("expected a JSON array of cases".into()));
+    };
+    items.iter().enumerate().map(|(i, item)| parse_case(i, item)).collect()
+}
+
+fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
+    let err = |field: &str, message: String| BatchError {
+        case: Some(index),
+        field: field.to_string(),
+        message,
+    };
+    let Value::Object(obj) = item else {
+        return Err(err("case", format!("expected an object, found {item}")));
+    };
+    if let Some(unknown) = obj.keys().find(|k| !KNOWN_FIELDS.contains(&k.as_str())) {
+        return Err(err(unknown, format!("unknown field (known: {})", KNOWN_FIELDS.join(", "))));
+    }
+    let m = match obj.get("m") {
+        None => return Err(err("m", "missing: give the relative index as [re, im]".into())),
+        Some(Value::Array(parts)) if parts.len() == 2 => {
+            let re = parts[0].as_f64().ok_or_else(|| err("m", format!("Re(m) {} is not a number", parts[0])))?;
+            let im = parts[1].as_f64().ok_or_else(|| err("m", format!("Im(m) {} is not a number", parts[1])))?;
+            Complex64::new(re, im)
+        }
+        Some(Value::Number(n)) => Complex64::new(n.as_f64().unwrap_or(f64::NAN), 0.0),
+        Some(other) => return Err(err("m", format!("expected [re, im], found {other}"))),
+    };
+    let x = match obj.get("x") {
+        None => return Err(err("x", "missing: give the size parameter".into())),
+        Some(v) => v.as_f64().ok_or_else(|| err("x", format!("expected a number, found {v}")))?,
+    };
+    let field_of = |e: &super::MieError| match e {
+        super::MieError::InvalidSizeParameter { .. } => "x",
+        super::MieError::OutOfRange { field, .. } if *field == "x" => "x",
+        _ => "m",
+    };
+    validate(m, x).map_err(|e| err(field_of(&e), e.to_string()))?;
+    let angles_deg = match obj.get("angles_deg") {
+        None | Some(Value::Null) => Vec::new(),
+        Some(Value::Array(list)) => list
+            .iter()
+            .enumerate()
+            .map(|(j, v)| match v.as_f64() {
+                Some(a) if (0.0..=180.0).contains(&a) => Ok(a),
+                _ => Err(err(
+                    "angles_deg",
+                    format!("angle {j} is {v}: angles are scattering angles in degrees, 0 to 180"),
+                )),
+            })
+            .collect::<Result<_, _>>()?,
+        Some(other) => return Err(err("angles_deg", format!("expected an array of degrees, found {other}"))),
+    };
+    Ok(BatchCase { m, x, angles_deg })
+}
+
+/// Evaluate one case with a reusable solver.
+pub fn evaluate_case(solver: &mut MieSolver, case: &BatchCase) -> BatchResult {
+    let series = solver.solve(case.m, case.x).expect("batch cases are validated");
+    let q = series.efficiencies();
+    let mu: Vec<f64> = case.angles_deg.iter().map(|a| a.to_radians().cos()).collect();
+    let mut amps = vec![Default::default(); mu.len()];
+    series.amplitudes_into(&mu, &mut amps);
+    BatchResult {
+        qext: q.qext,
+        qsca: q.qsca,
+        qabs: q.qabs,
+        qback: q.qback,
+        g: q.g,
+        n_terms: series.n_terms(),
+        s1: amps.iter().map(|s: &super::Amplitudes| [s.s1.re, s.s1.im]).collect(),
+        s2: amps.iter().map(|s| [s.s2.re, s.s2.im]).collect(),
+    }
+}
+
+/// Evaluate validated cases in parallel (rayon), results in input order.
+pub fn run_batch(cases: &[BatchCase]) -> Vec<BatchResult> {
+    cases
+        .par_iter()
+        .map_init(MieSolver::new, |solver, case| evaluate_case(solver, case))
+        .collect()
+}
