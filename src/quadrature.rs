@@ -71,7 +71,11 @@ mod tests {
             let (x, w) = gauss_legendre(n);
             for k in 0..(2 * n) {
                 let got: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(k as i32)).sum();
-                let want = if k % 2 == 0 { 2.0 / (k as f64 + 1.0) } else { 0.0 };
+                let want = if k % 2 == 0 {
+                    2.0 / (k as f64 + 1.0)
+                } else {
+                    0.0
+                };
                 assert!((got - want).abs() < 1e-13, "n={n} k={k}: {got} vs {want}");
             }
         }

@@ -30,14 +30,25 @@ fn nonabsorbing_qext_equals_qsca() {
 /// comparison is made against |S(0)| instead.
 #[test]
 fn optical_theorem() {
-    for m in [c(1.5, 0.0), c(1.33, 1e-5), c(1.5, 1.0), c(10.0, 10.0), c(0.75, 0.0), c(2.0, 10.0)] {
+    for m in [
+        c(1.5, 0.0),
+        c(1.33, 1e-5),
+        c(1.5, 1.0),
+        c(10.0, 10.0),
+        c(0.75, 0.0),
+        c(2.0, 10.0),
+    ] {
         for x in [0.01, 0.3, 3.0, 30.0, 300.0, 3000.0] {
             let sphere = mie(m, x).unwrap();
             let q = sphere.efficiencies();
             let s0 = sphere.amplitudes(1.0);
             let want = x * x * q.qext / 4.0;
             let scale = s0.s1.norm();
-            assert!((s0.s1.re - want).abs() <= 1e-12 * scale, "m={m} x={x}: {} vs {want}", s0.s1.re);
+            assert!(
+                (s0.s1.re - want).abs() <= 1e-12 * scale,
+                "m={m} x={x}: {} vs {want}",
+                s0.s1.re
+            );
             assert_eq!(s0.s1, s0.s2, "S1(0) = S2(0) by symmetry");
         }
     }
@@ -49,7 +60,13 @@ fn optical_theorem() {
 /// terms with eps-level relative error each, plus the a_n b_n series of g).
 #[test]
 fn phase_function_normalisation_and_asymmetry_by_quadrature() {
-    for m in [c(1.5, 0.0), c(1.33, 1e-3), c(1.5, 0.5), c(0.9, 0.0), c(4.0, 3.0)] {
+    for m in [
+        c(1.5, 0.0),
+        c(1.33, 1e-3),
+        c(1.5, 0.5),
+        c(0.9, 0.0),
+        c(4.0, 3.0),
+    ] {
         for x in [0.05, 1.0, 7.0, 60.0, 400.0] {
             let sphere = mie(m, x).unwrap();
             let g = sphere.efficiencies().g;
@@ -62,7 +79,10 @@ fn phase_function_normalisation_and_asymmetry_by_quadrature() {
                 mean += two_pi * w * p * mu;
             }
             assert!((norm - 1.0).abs() < 1e-12, "m={m} x={x}: int p = {norm}");
-            assert!((mean - g).abs() < 1e-12, "m={m} x={x}: int p mu = {mean}, g = {g}");
+            assert!(
+                (mean - g).abs() < 1e-12,
+                "m={m} x={x}: int p mu = {mean}, g = {g}"
+            );
         }
     }
 }
@@ -77,14 +97,26 @@ fn rayleigh_limit() {
         let k = (m * m - 1.0) / (m * m + 2.0);
         let q = mie(m, x).unwrap().efficiencies();
         let qsca = 8.0 / 3.0 * x.powi(4) * k.norm_sqr();
-        assert!((q.qsca / qsca - 1.0).abs() < 1e-6, "m={m}: Q_sca {} vs {qsca}", q.qsca);
+        assert!(
+            (q.qsca / qsca - 1.0).abs() < 1e-6,
+            "m={m}: Q_sca {} vs {qsca}",
+            q.qsca
+        );
         if k.im > 0.0 {
             let qabs = 4.0 * x * k.im;
-            assert!((q.qabs / qabs - 1.0).abs() < 1e-6, "m={m}: Q_abs {} vs {qabs}", q.qabs);
+            assert!(
+                (q.qabs / qabs - 1.0).abs() < 1e-6,
+                "m={m}: Q_abs {} vs {qabs}",
+                q.qabs
+            );
         }
         assert!(q.g.abs() < 1e-6, "m={m}: g = {}", q.g);
         // Dipole backscatter equals 3/2 of Q_sca for a Rayleigh sphere.
-        assert!((q.qback / (1.5 * qsca) - 1.0).abs() < 1e-6, "m={m}: Q_back {}", q.qback);
+        assert!(
+            (q.qback / (1.5 * qsca) - 1.0).abs() < 1e-6,
+            "m={m}: Q_back {}",
+            q.qback
+        );
     }
 }
 
@@ -97,17 +129,34 @@ fn rayleigh_limit() {
 #[test]
 fn default_terms_are_converged() {
     let mut solver = MieSolver::new();
-    for m in [c(1.5, 0.01), c(1.33, 0.0), c(10.0, 10.0), c(0.75, 0.0), c(3.0, 0.0)] {
+    for m in [
+        c(1.5, 0.01),
+        c(1.33, 0.0),
+        c(10.0, 10.0),
+        c(0.75, 0.0),
+        c(3.0, 0.0),
+    ] {
         for x in [0.5, 5.0, 50.0, 500.0, 5000.0] {
             let sphere = solver.solve(m, x).unwrap();
             let (n, q) = (sphere.n_terms(), sphere.efficiencies());
-            assert!(n >= wiscombe_terms(x) && n <= max_terms(x), "m={m} x={x}: {n} terms");
-            let more = SeriesOptions { terms: Terms::Fixed(n + 40), ..Default::default() };
+            assert!(
+                n >= wiscombe_terms(x) && n <= max_terms(x),
+                "m={m} x={x}: {n} terms"
+            );
+            let more = SeriesOptions {
+                terms: Terms::Fixed(n + 40),
+                ..Default::default()
+            };
             let q2 = solver.solve_with(m, x, more).unwrap().efficiencies();
-            for (name, a, b, tol) in
-                [("qext", q.qext, q2.qext, 1e-14), ("qsca", q.qsca, q2.qsca, 1e-14), ("g", q.g, q2.g, 1e-13)]
-            {
-                assert!((a - b).abs() <= tol * b.abs(), "m={m} x={x} {name}: {a} vs {b}");
+            for (name, a, b, tol) in [
+                ("qext", q.qext, q2.qext, 1e-14),
+                ("qsca", q.qsca, q2.qsca, 1e-14),
+                ("g", q.g, q2.g, 1e-13),
+            ] {
+                assert!(
+                    (a - b).abs() <= tol * b.abs(),
+                    "m={m} x={x} {name}: {a} vs {b}"
+                );
             }
         }
     }
@@ -122,14 +171,24 @@ fn wiscombe_truncation_error_is_measured() {
     let mut worst: f64 = 0.0;
     for m in [c(1.5, 0.01), c(1.33, 0.0), c(10.0, 10.0), c(0.75, 0.0)] {
         for x in [1.0, 10.0, 50.0, 100.0, 1000.0] {
-            let wiscombe = SeriesOptions { terms: Terms::Wiscombe, ..Default::default() };
-            let qw = solver.solve_with(m, x, wiscombe).unwrap().efficiencies().qext;
+            let wiscombe = SeriesOptions {
+                terms: Terms::Wiscombe,
+                ..Default::default()
+            };
+            let qw = solver
+                .solve_with(m, x, wiscombe)
+                .unwrap()
+                .efficiencies()
+                .qext;
             let q = solver.solve(m, x).unwrap().efficiencies().qext;
             worst = worst.max((qw - q).abs() / q);
         }
     }
     assert!(worst < 1e-9, "Wiscombe truncation error {worst:e}");
-    assert!(worst > 1e-12, "Wiscombe truncation error {worst:e}: the docs overstate it");
+    assert!(
+        worst > 1e-12,
+        "Wiscombe truncation error {worst:e}: the docs overstate it"
+    );
 }
 
 /// Reciprocity of the solver: reusing buffers gives bit-identical results.
@@ -152,7 +211,7 @@ fn sweep_whole_domain_is_finite_and_physical() {
     let xs = [1e-6, 1e-4, 1e-2, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5];
     let mut solver = MieSolver::new();
     let mut checked = 0;
-    let mut check = |m: Complex64, x: f64, solver: &mut MieSolver| {
+    let check = |m: Complex64, x: f64, solver: &mut MieSolver| {
         let sphere = solver.solve(m, x).unwrap();
         let q = sphere.efficiencies();
         let ctx = format!("m={m} x={x}: {q:?}");
@@ -164,7 +223,10 @@ fn sweep_whole_domain_is_finite_and_physical() {
         assert!(q.g.abs() <= 1.0 + 1e-12, "{ctx}");
         for mu in [1.0, 0.0, -1.0] {
             let s = sphere.amplitudes(mu);
-            assert!(s.s1.norm().is_finite() && s.s2.norm().is_finite(), "{ctx} mu={mu}");
+            assert!(
+                s.s1.norm().is_finite() && s.s2.norm().is_finite(),
+                "{ctx} mu={mu}"
+            );
         }
     };
     for &re in &res {

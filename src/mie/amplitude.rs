@@ -35,7 +35,12 @@ impl Amplitudes {
     pub fn mueller(&self) -> Mueller {
         let (i1, i2) = (self.s1.norm_sqr(), self.s2.norm_sqr());
         let cross = self.s2 * self.s1.conj();
-        Mueller { s11: 0.5 * (i2 + i1), s12: 0.5 * (i2 - i1), s33: cross.re, s34: cross.im }
+        Mueller {
+            s11: 0.5 * (i2 + i1),
+            s12: 0.5 * (i2 - i1),
+            s33: cross.re,
+            s34: cross.im,
+        }
     }
 }
 
@@ -65,9 +70,15 @@ impl MieSeries {
             let (forward, backward) = self.forward_backward();
             for (m, o) in mu.iter().zip(out.iter_mut()) {
                 if *m == 1.0 {
-                    *o = Amplitudes { s1: forward, s2: forward };
+                    *o = Amplitudes {
+                        s1: forward,
+                        s2: forward,
+                    };
                 } else if *m == -1.0 {
-                    *o = Amplitudes { s1: backward, s2: -backward };
+                    *o = Amplitudes {
+                        s1: backward,
+                        s2: -backward,
+                    };
                 }
             }
         }
@@ -103,10 +114,18 @@ impl MieSeries {
             let c = (2.0 * n + 1.0) / (n * (n + 1.0));
             let (ar, ai, br, bi) = (c * an.re, c * an.im, c * bn.re, c * bn.im);
             // pi_n = ((2n-1) mu pi_{n-1} - n pi_{n-2}) / (n-1); pi_1 = 1.
-            let (p1, p2) = if i == 0 { (0.0, 0.0) } else { ((2.0 * n - 1.0) / (n - 1.0), n / (n - 1.0)) };
+            let (p1, p2) = if i == 0 {
+                (0.0, 0.0)
+            } else {
+                ((2.0 * n - 1.0) / (n - 1.0), n / (n - 1.0))
+            };
             for j in 0..k {
                 let m = mu[j];
-                let pi = if i == 0 { 1.0 } else { p1 * m * pi_1[j] - p2 * pi_2[j] };
+                let pi = if i == 0 {
+                    1.0
+                } else {
+                    p1 * m * pi_1[j] - p2 * pi_2[j]
+                };
                 let tau = n * m * pi - (n + 1.0) * pi_1[j];
                 s1r[j] += ar * pi + br * tau;
                 s1i[j] += ai * pi + bi * tau;

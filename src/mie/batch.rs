@@ -59,13 +59,21 @@ const KNOWN_FIELDS: [&str; 3] = ["m", "x", "angles_deg"];
 /// Parse and validate a whole batch from JSON text. Nothing is computed unless every
 /// case is valid.
 pub fn parse_batch(json: &str) -> Result<Vec<BatchCase>, BatchError> {
-    let whole = |message: String| BatchError { case: None, field: "batch".into(), message };
+    let whole = |message: String| BatchError {
+        case: None,
+        field: "batch".into(),
+        message,
+    };
     let value: Value =
         serde_json::from_str(json).map_err(|e| whole(format!("not valid JSON: {e}")))?;
     let Value::Array(items) = value else {
         return Err(whole("expected a JSON array of cases".into()));
     };
-    items.iter().enumerate().map(|(i, item)| parse_case(i, item)).collect()
+    items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| parse_case(i, item))
+        .collect()
 }
 
 fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
@@ -78,13 +86,25 @@ fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
         return Err(err("case", format!("expected an object, found {item}")));
     };
     if let Some(unknown) = obj.keys().find(|k| !KNOWN_FIELDS.contains(&k.as_str())) {
-        return Err(err(unknown, format!("unknown field (known: {})", KNOWN_FIELDS.join(", "))));
+        return Err(err(
+            unknown,
+            format!("unknown field (known: {})", KNOWN_FIELDS.join(", ")),
+        ));
     }
     let m = match obj.get("m") {
-        None => return Err(err("m", "missing: give the relative index as [re, im]".into())),
+        None => {
+            return Err(err(
+                "m",
+                "missing: give the relative index as [re, im]".into(),
+            ))
+        }
         Some(Value::Array(parts)) if parts.len() == 2 => {
-            let re = parts[0].as_f64().ok_or_else(|| err("m", format!("Re(m) {} is not a number", parts[0])))?;
-            let im = parts[1].as_f64().ok_or_else(|| err("m", format!("Im(m) {} is not a number", parts[1])))?;
+            let re = parts[0]
+                .as_f64()
+                .ok_or_else(|| err("m", format!("Re(m) {} is not a number", parts[0])))?;
+            let im = parts[1]
+                .as_f64()
+                .ok_or_else(|| err("m", format!("Im(m) {} is not a number", parts[1])))?;
             Complex64::new(re, im)
         }
         Some(Value::Number(n)) => Complex64::new(n.as_f64().unwrap_or(f64::NAN), 0.0),
@@ -92,7 +112,9 @@ fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
     };
     let x = match obj.get("x") {
         None => return Err(err("x", "missing: give the size parameter".into())),
-        Some(v) => v.as_f64().ok_or_else(|| err("x", format!("expected a number, found {v}")))?,
+        Some(v) => v
+            .as_f64()
+            .ok_or_else(|| err("x", format!("expected a number, found {v}")))?,
     };
     let field_of = |e: &super::MieError| match e {
         super::MieError::InvalidSizeParameter { .. } => "x",
@@ -113,16 +135,27 @@ fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
                 )),
             })
             .collect::<Result<_, _>>()?,
-        Some(other) => return Err(err("angles_deg", format!("expected an array of degrees, found {other}"))),
+        Some(other) => {
+            return Err(err(
+                "angles_deg",
+                format!("expected an array of degrees, found {other}"),
+            ))
+        }
     };
     Ok(BatchCase { m, x, angles_deg })
 }
 
 /// Evaluate one case with a reusable solver.
 pub fn evaluate_case(solver: &mut MieSolver, case: &BatchCase) -> BatchResult {
-    let series = solver.solve(case.m, case.x).expect("batch cases are validated");
+    let series = solver
+        .solve(case.m, case.x)
+        .expect("batch cases are validated");
     let q = series.efficiencies();
-    let mu: Vec<f64> = case.angles_deg.iter().map(|a| a.to_radians().cos()).collect();
+    let mu: Vec<f64> = case
+        .angles_deg
+        .iter()
+        .map(|a| a.to_radians().cos())
+        .collect();
     let mut amps = vec![Default::default(); mu.len()];
     series.amplitudes_into(&mu, &mut amps);
     BatchResult {
@@ -132,7 +165,10 @@ pub fn evaluate_case(solver: &mut MieSolver, case: &BatchCase) -> BatchResult {
         qback: q.qback,
         g: q.g,
         n_terms: series.n_terms(),
-        s1: amps.iter().map(|s: &super::Amplitudes| [s.s1.re, s.s1.im]).collect(),
+        s1: amps
+            .iter()
+            .map(|s: &super::Amplitudes| [s.s1.re, s.s1.im])
+            .collect(),
         s2: amps.iter().map(|s| [s.s2.re, s.s2.im]).collect(),
     }
 }
@@ -141,6 +177,6 @@ pub fn evaluate_case(solver: &mut MieSolver, case: &BatchCase) -> BatchResult {
 pub fn run_batch(cases: &[BatchCase]) -> Vec<BatchResult> {
     cases
         .par_iter()
-        .map_init(MieSolver::new, |solver, case| evaluate_case(solver, case))
+        .map_init(MieSolver::new, evaluate_case)
         .collect()
 }

@@ -16,7 +16,12 @@ pub enum MieError {
     /// A field is not a finite number.
     NonFinite { field: &'static str, value: f64 },
     /// The input is valid physics but outside the range this implementation supports.
-    OutOfRange { field: &'static str, value: f64, min: f64, max: f64 },
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
 }
 
 impl fmt::Display for MieError {
@@ -29,15 +34,26 @@ impl fmt::Display for MieError {
                  convention); if your data use m = n - ik, flip the sign of k"
             ),
             MieError::NonPositiveRealIndex { re } => {
-                write!(f, "real part of the refractive index m is {re}, but it must be > 0")
+                write!(
+                    f,
+                    "real part of the refractive index m is {re}, but it must be > 0"
+                )
             }
             MieError::InvalidSizeParameter { x } => {
-                write!(f, "size parameter x is {x}, but it must be a finite number > 0")
+                write!(
+                    f,
+                    "size parameter x is {x}, but it must be a finite number > 0"
+                )
             }
             MieError::NonFinite { field, value } => {
                 write!(f, "{field} is {value}, but it must be a finite number")
             }
-            MieError::OutOfRange { field, value, min, max } => write!(
+            MieError::OutOfRange {
+                field,
+                value,
+                min,
+                max,
+            } => write!(
                 f,
                 "{field} is {value}, outside the supported range [{min:e}, {max:e}]"
             ),

@@ -1,14 +1,21 @@
 //! The logarithmic derivative `D_n(z) = psi_n'(z) / psi_n(z)` of the Riccati-Bessel
-//! function `psi_n(z) = z j_n(z)`, for complex `z = m x`.
+//! function `psi_n(z) = z j_n(z)`, carried as the ratio
+//!
+//! `R_n(z) = psi_{n+1}(z) / psi_n(z)`, with `D_n(z) = (n+1)/z - R_n(z)`
+//!
+//! (from `psi_n' = (n+1)/z psi_n - psi_{n+1}`). For small `|z|`, `D_n ~ (n+1)/z` while
+//! `R_n ~ z/(2n+3)`: the combinations the series needs, `m D_n(mx) - D_n(x) =
+//! R_n(x) - m R_n(mx)`, then come without the cancellation of two `(n+1)/x` terms that
+//! costs `1/x^2` in relative precision when `D_n` is stored (measured: g off by 1e-3 at
+//! `x = 1e-6`).
 //!
 //! Method (Wiscombe 1979, NCAR/TN-140+STR, section 4; Lentz 1976, Appl. Opt. 15, 668):
-//! the value at the highest order is found from a continued fraction, then
-//! `D_{n-1} = n/z - 1 / (D_n + n/z)` runs downward. The downward recurrence is stable
-//! for every `z` because `psi_n` is the minimal solution of the three-term recurrence
-//! above the turning point `n ~ |z|` and the two solutions have comparable size below
-//! it, so a start error never grows; the continued fraction makes the start exact, so
-//! nothing depends on starting "far enough" above `|z|`. This keeps `D_n` exact for
-//! large `|m| x` and for large `Im(m) x`, where the upward recurrence fails.
+//! the ratio at the highest order comes from a continued fraction, then the three-term
+//! recurrence runs downward. Downward is stable for every `z`: `psi_n` is the minimal
+//! solution above the turning point `n ~ |z|`, and below it the two solutions have
+//! comparable size, so a start error never grows; the continued fraction makes the
+//! start exact. This keeps `D_n` exact for large `|m| x` and large `Im(m) x`, where the
+//! upward recurrence fails.
 
 use num_complex::Complex64;
 
@@ -20,18 +27,23 @@ const CF_BIG: f64 = 1e50;
 /// Hard limit on partial denominators; far more than any accepted `|z|` needs.
 const CF_MAX_TERMS: usize = 100_000_000;
 /// Partial denominators tried at the highest needed order before falling back to a
-/// start above the turning point (see [`fill_downward`]).
+/// start above the turning point (see [`fill_ratios`]).
 const CF_QUICK_LIMIT: usize = 64;
 
-/// `D_n(z)` for one order `n >= 1` from the continued fraction
+/// `psi_{n-1}(z) / psi_n(z)` for one order `n >= 1` from the continued fraction
 ///
 /// `psi_{n-1}/psi_n = b_0 - 1/(b_1 - 1/(b_2 - ...))`, `b_k = (2n + 2k + 1)/z`,
 ///
-/// which follows from the recurrence `psi_{n-1} + psi_{n+1} = (2n+1)/z psi_n`, and
-/// `D_n = psi_{n-1}/psi_n - n/z` (Lentz 1976 writes the same fraction with alternating
-/// signs). Returns the value and the number of partial denominators used.
+/// which follows from the recurrence `psi_{n-1} + psi_{n+1} = (2n+1)/z psi_n` (Lentz
+/// 1976 writes the same fraction with alternating signs). Returns the value and the
+/// number of partial denominators used.
 pub fn continued_fraction(n: usize, z: Complex64) -> (Complex64, usize) {
     continued_fraction_limited(n, z, CF_MAX_TERMS).expect("continued fraction converges")
+}
+
+/// `D_n(z)` from the continued fraction (for tests and one-off values).
+pub fn log_derivative(n: usize, z: Complex64) -> Complex64 {
+    continued_fraction(n, z).0 - recip(z) * n as f64
 }
 
 /// The continued fraction with a limit on partial denominators: `None` if it has not
@@ -65,7 +77,7 @@ pub fn continued_fraction_limited(
             // Two in a row, so a near-zero B in the oscillatory region cannot fake it.
             hits += 1;
             if hits == 2 {
-                return Some((div(a, b) - inv_z * n as f64, k));
+                return Some((div(a, b), k));
             }
         } else {
             hits = 0;
@@ -83,59 +95,113 @@ pub fn continued_fraction_limited(
     None
 }
 
-/// Fill `out[n-1] = D_n(z)` for `n = 1..=out.len()`.
+/// Fill `out[n-1] = R_n(z) = psi_{n+1}(z) / psi_n(z)` for `n = 1..=out.len()`.
 ///
 /// Steps:
-/// 1. Start order. The continued fraction at `N = out.len()` converges in a few
-///    dozen partial denominators when `N > |z|` or `Im z` is large; otherwise it needs
-///    about `|z| - N` of them, each costing two complex divisions in a serial chain, and
-///    it is cheaper to start at `n_top = ceil(|z|) + 16`, above the turning point, and
-///    recur down to `N`.
-/// 2. Downward recurrence. `D_{n-1} = n/z - 1/(D_n + n/z)` is the recurrence
-///    `psi_{n-1} = (2n+1)/z psi_n - psi_{n+1}` for the ratio `psi_{n-1}/psi_n`; it is run
-///    in that linear form (Miller's algorithm), whose serial chain is one complex
-///    multiply-add instead of a complex division, with a rescaling whenever the values
-///    leave `[1e-100, 1e100]`. `D_n = psi_{n-1}/psi_n - n/z` is then formed for `n <= N`;
-///    those divisions are independent of each other and overlap in the pipeline.
-///    Rounding is the same as in the ratio form: the two are one recurrence.
-pub fn fill_downward(z: Complex64, out: &mut [Complex64]) {
+/// 1. Start order. The continued fraction at `N + 1` (`N = out.len()`) converges in a
+///    few dozen partial denominators when `N > |z|` or `Im z` is large; otherwise it
+///    needs about `|z| - N` of them and it is cheaper to start at `ceil(|z|) + 16`,
+///    above the turning point, and recur down to `N`.
+/// 2. Downward recurrence `psi_{n-1} = (2n+1)/z psi_n - psi_{n+1}` in its linear form
+///    (Miller's algorithm): the serial chain is one complex multiply-add per order, with
+///    a rescaling whenever the values leave `[1e-100, 1e100]`. This is the recurrence
+///    `R_{n-1} = 1 / ((2n+1)/z - R_n)` without its division on the chain; the ratios
+///    for `n <= N` are formed from independent divisions that overlap in the pipeline.
+pub fn fill_ratios(z: Complex64, out: &mut [Complex64]) {
     let n_max = out.len();
     if n_max == 0 {
         return;
     }
-    let (n_top, d_top) = match continued_fraction_limited(n_max, z, CF_QUICK_LIMIT) {
-        Some((d, _)) => (n_max, d),
+    let (n_top, f_top) = match continued_fraction_limited(n_max + 1, z, CF_QUICK_LIMIT) {
+        Some((f, _)) => (n_max + 1, f),
         None => {
-            let n_top = n_max.max(z.norm().ceil() as usize + 16);
+            let n_top = (n_max + 1).max(z.norm().ceil() as usize + 16);
             (n_top, continued_fraction(n_top, z).0)
         }
     };
     let inv_z = recip(z);
     // (hi, lo) = (psi_n, psi_{n-1}) unnormalised, starting at n = n_top with psi = 1.
     let mut hi = Complex64::new(1.0, 0.0);
-    let mut lo = d_top + inv_z * n_top as f64;
-    // One step down: psi_{n-2} = (2n-1)/z psi_{n-1} - psi_n; rescale off the
-    // critical path when the values leave [1e-100, 1e100].
+    let mut lo = f_top;
+    // One step down, n -> n-1: psi_{n-2} = (2n-1)/z psi_{n-1} - psi_n.
     let step = |n: usize, hi: &mut Complex64, lo: &mut Complex64| {
         let next = inv_z * (2 * n - 1) as f64 * *lo - *hi;
         *hi = *lo;
         *lo = next;
-        let size = hi.re.abs().max(hi.im.abs()).max(lo.re.abs().max(lo.im.abs()));
+        let size = hi
+            .re
+            .abs()
+            .max(hi.im.abs())
+            .max(lo.re.abs().max(lo.im.abs()));
         if !(1e-100..=1e100).contains(&size) {
             let scale = 1.0 / size;
             *hi *= scale;
             *lo *= scale;
         }
     };
-    // Above the highest needed order: recur without output.
-    for n in (n_max + 1..=n_top).rev() {
+    // Above the highest needed order: recur without output, down to n = N + 1.
+    for n in (n_max + 2..=n_top).rev() {
         step(n, &mut hi, &mut lo);
     }
-    for n in (1..=n_max).rev() {
-        out[n - 1] = div(lo, hi) - inv_z * n as f64;
-        if n > 1 {
+    // At order n: R_{n-1} = psi_n / psi_{n-1} = hi / lo.
+    for n in (2..=n_max + 1).rev() {
+        out[n - 2] = div(hi, lo);
+        if n > 2 {
             step(n, &mut hi, &mut lo);
         }
+    }
+}
+
+/// Real-argument version: `out[i] = R_k(x)` for `k = k_lo + i` (`k_lo >= 0`). Used for
+/// `psi_n(x)` above the turning point, where `psi_{k+1} = psi_k R_k` replaces the
+/// upward recurrence, which loses every digit there for small `x`.
+pub fn fill_ratios_real(x: f64, k_lo: usize, out: &mut [f64]) {
+    let len = out.len();
+    if len == 0 {
+        return;
+    }
+    let k_hi = k_lo + len - 1;
+    // R_{k_hi} = psi_{k_hi+1} / psi_{k_hi} = 1 / (psi_{k_hi} / psi_{k_hi+1}).
+    let (f, _) = continued_fraction(k_hi + 1, Complex64::new(x, 0.0));
+    let inv_x = 1.0 / x;
+    let mut r = 1.0 / f.re;
+    out[len - 1] = r;
+    for i in (0..len - 1).rev() {
+        // R_{k-1} = 1 / ((2k+1)/x - R_k) with k = k_lo + i + 1.
+        let k = (k_lo + i + 1) as f64;
+        r = 1.0 / ((2.0 * k + 1.0) * inv_x - r);
+        out[i] = r;
+    }
+}
+
+/// `R_n(z)` from `D_n` by upward recurrence `D_n = -n/z + 1/(n/z - D_{n-1})` from
+/// `D_0 = cot z`. Kept only as a measured alternative: it is unstable for `n > |z|` and
+/// for large `Im z` (Wiscombe 1979, section 4), and `R_n = (n+1)/z - D_n` cancels for
+/// small `z`.
+pub fn fill_ratios_upward(z: Complex64, out: &mut [Complex64]) {
+    let inv_z = recip(z);
+    let mut d = cot(z);
+    for (i, slot) in out.iter_mut().enumerate() {
+        let n_over_z = inv_z * (i + 1) as f64;
+        d = recip(n_over_z - d) - n_over_z;
+        *slot = inv_z * (i + 2) as f64 - d;
+    }
+}
+
+/// `R_n(z)` by downward recurrence `R_{n-1} = 1/((2n+1)/z - R_n)` from `R = 0` at order
+/// `max(N, |z|) + 15`, as Bohren & Huffman's BHMIE starts `D_n` (1983, appendix A).
+/// Kept as a measured alternative.
+pub fn fill_ratios_zero_start(z: Complex64, out: &mut [Complex64]) {
+    let n_max = out.len();
+    let n_start = n_max.max(z.norm().ceil() as usize) + 15;
+    let inv_z = recip(z);
+    let mut r = Complex64::new(0.0, 0.0);
+    for n in (1..=n_start).rev() {
+        // r holds R_n; compute R_{n-1}.
+        if n <= n_max {
+            out[n - 1] = r;
+        }
+        r = recip(inv_z * (2 * n + 1) as f64 - r);
     }
 }
 
@@ -150,56 +216,10 @@ pub fn recip(z: Complex64) -> Complex64 {
 #[inline(always)]
 pub fn div(a: Complex64, b: Complex64) -> Complex64 {
     let s = 1.0 / b.norm_sqr();
-    Complex64::new((a.re * b.re + a.im * b.im) * s, (a.im * b.re - a.re * b.im) * s)
-}
-
-/// Real-argument version: `out[i] = D_n(x)` for `n = n_lo + i`, `n_lo >= 1`, up to
-/// `n_lo + out.len() - 1`. Used for `psi_n(x)` above the turning point, where it is
-/// computed as a product of ratios rather than by the unstable upward recurrence.
-pub fn fill_downward_real(x: f64, n_lo: usize, out: &mut [f64]) {
-    let len = out.len();
-    if len == 0 {
-        return;
-    }
-    let n_hi = n_lo + len - 1;
-    let (start, _) = continued_fraction(n_hi, Complex64::new(x, 0.0));
-    let inv_x = 1.0 / x;
-    let mut d = start.re;
-    out[len - 1] = d;
-    for i in (1..len).rev() {
-        let n_over_x = (n_lo + i) as f64 * inv_x;
-        d = n_over_x - 1.0 / (d + n_over_x);
-        out[i - 1] = d;
-    }
-}
-
-/// `D_n(z)` by upward recurrence `D_n = -n/z + 1/(n/z - D_{n-1})` from `D_0 = cot z`.
-/// Kept only as a measured alternative: it is unstable for `n > |z|` and for large
-/// `Im z` (Wiscombe 1979, section 4).
-pub fn fill_upward(z: Complex64, out: &mut [Complex64]) {
-    let inv_z = recip(z);
-    let mut d = cot(z);
-    for (i, slot) in out.iter_mut().enumerate() {
-        let n_over_z = inv_z * (i + 1) as f64;
-        d = (n_over_z - d).inv() - n_over_z;
-        *slot = d;
-    }
-}
-
-/// `D_n(z)` by downward recurrence from `D = 0` at order `max(N, |z|) + 15`, as in
-/// Bohren & Huffman's BHMIE (1983, appendix A). Kept as a measured alternative.
-pub fn fill_downward_zero_start(z: Complex64, out: &mut [Complex64]) {
-    let n_max = out.len();
-    let n_start = n_max.max(z.norm().ceil() as usize) + 15;
-    let inv_z = recip(z);
-    let mut d = Complex64::new(0.0, 0.0);
-    for n in (2..=n_start).rev() {
-        let n_over_z = inv_z * n as f64;
-        d = n_over_z - (d + n_over_z).inv();
-        if n - 1 <= n_max {
-            out[n - 2] = d;
-        }
-    }
+    Complex64::new(
+        (a.re * b.re + a.im * b.im) * s,
+        (a.im * b.re - a.re * b.im) * s,
+    )
 }
 
 /// `cot z` without overflow for large `|Im z|`:
@@ -217,45 +237,69 @@ fn cot(z: Complex64) -> Complex64 {
 mod tests {
     use super::*;
 
-    /// `D_n(z)` from the closed forms `psi_0 = sin z`, `psi_1 = sin z / z - cos z`.
-    /// Below |z| = 0.5 the closed form cancels, so `psi_1 = z j_1(z)` comes from its
-    /// Taylor series `z^2/3 - z^4/30 + z^6/840 - z^8/45360 + z^10/3991680` (Abramowitz &
-    /// Stegun 10.1.2), truncated where the next term is below 1e-17 relative.
-    fn d1_closed_form(z: Complex64) -> Complex64 {
-        let psi0 = z.sin();
-        let psi1 = if z.norm() < 0.5 {
-            let z2 = z * z;
-            z2 * (1.0 / 3.0 - z2 * (1.0 / 30.0 - z2 * (1.0 / 840.0 - z2 * (1.0 / 45360.0 - z2 / 3991680.0))))
+    /// `psi_1` and `psi_2` from closed forms; below |z| = 0.5 the closed forms cancel,
+    /// so the Taylor series of `z j_n(z)` (Abramowitz & Stegun 10.1.2) is used,
+    /// truncated where the next term is below 1e-17 relative.
+    fn psi12(z: Complex64) -> (Complex64, Complex64) {
+        if z.norm() < 0.5 {
+            let u = z * z;
+            // z j_1 = z^2/3 (1 - u/10 + u^2/280 - u^3/15120 + u^4/1330560)
+            let p1 = u / 3.0
+                * (1.0
+                    - u * (1.0 / 10.0 - u * (1.0 / 280.0 - u * (1.0 / 15120.0 - u / 1330560.0))));
+            // z j_2 = z^3/15 (1 - u/14 + u^2/504 - u^3/33264 + u^4/3459456)
+            let p2 = u * z / 15.0
+                * (1.0
+                    - u * (1.0 / 14.0 - u * (1.0 / 504.0 - u * (1.0 / 33264.0 - u / 3459456.0))));
+            (p1, p2)
         } else {
-            z.sin() / z - z.cos()
-        };
-        psi0 / psi1 - 1.0 / z
+            let p1 = z.sin() / z - z.cos();
+            let p2 = (3.0 / (z * z) - 1.0) * z.sin() - 3.0 * z.cos() / z;
+            (p1, p2)
+        }
     }
 
     #[test]
-    fn continued_fraction_matches_closed_form_d1() {
+    fn ratio_matches_closed_form() {
         for z in [
             Complex64::new(0.7, 0.0),
             Complex64::new(3.2, 0.4),
             Complex64::new(15.0, 15.0),
             Complex64::new(0.05, 1e-3),
+            Complex64::new(1e-6, 0.0),
         ] {
-            let (d, _) = continued_fraction(1, z);
-            let want = d1_closed_form(z);
-            assert!((d - want).norm() <= 1e-13 * want.norm(), "z={z}: {d} vs {want}");
+            let (p1, p2) = psi12(z);
+            let want = p2 / p1;
+            let mut out = [Complex64::default(); 1];
+            fill_ratios(z, &mut out);
+            assert!(
+                (out[0] - want).norm() <= 1e-13 * want.norm(),
+                "z={z}: {} vs {want}",
+                out[0]
+            );
+            // and the continued fraction at n = 2 gives psi_1/psi_2
+            let (f, _) = continued_fraction(2, z);
+            assert!((f.inv() - want).norm() <= 1e-13 * want.norm(), "z={z}");
         }
     }
 
     #[test]
     fn downward_recurrence_agrees_with_continued_fraction_at_every_order() {
         // Large |z| and large Im(z): the cases where the upward recurrence fails.
-        for z in [Complex64::new(150.0, 1.5), Complex64::new(100.0, 100.0), Complex64::new(7.5, 0.0)] {
+        for z in [
+            Complex64::new(150.0, 1.5),
+            Complex64::new(100.0, 100.0),
+            Complex64::new(7.5, 0.0),
+        ] {
             let mut out = vec![Complex64::default(); 200];
-            fill_downward(z, &mut out);
+            fill_ratios(z, &mut out);
             for n in [1, 17, 99, 150, 200] {
-                let (cf, _) = continued_fraction(n, z);
+                let want = continued_fraction(n + 1, z).0.inv();
                 let got = out[n - 1];
-                assert!((got - cf).norm() <= 1e-12 * cf.norm().max(1.0), "n={n} z={z}: {got} vs {cf}");
+                assert!(
+                    (got - want).norm() <= 1e-12 * want.norm().max(1e-3),
+                    "n={n} z={z}: {got} vs {want}"
+                );
             }
         }
     }
@@ -264,10 +308,42 @@ mod tests {
     fn real_version_matches_complex_version() {
         let x = 37.0;
         let mut re = vec![0.0; 30];
-        fill_downward_real(x, 31, &mut re);
-        for (i, d) in re.iter().enumerate() {
-            let (cf, _) = continued_fraction(31 + i, Complex64::new(x, 0.0));
-            assert!((d - cf.re).abs() <= 1e-13 * cf.re.abs().max(1.0));
+        fill_ratios_real(x, 31, &mut re);
+        let mut cx = vec![Complex64::default(); 60];
+        fill_ratios(Complex64::new(x, 0.0), &mut cx);
+        for (i, r) in re.iter().enumerate() {
+            let want = cx[31 + i - 1].re;
+            assert!(
+                (r - want).abs() <= 1e-13 * want.abs(),
+                "k={}: {r} vs {want}",
+                31 + i
+            );
         }
+    }
+
+    #[test]
+    fn alternatives_agree_where_they_are_stable() {
+        // Small Im z and n < |z|: upward and zero-start are fine there.
+        let z = Complex64::new(40.0, 0.1);
+        let n = 20;
+        let (mut exact, mut up, mut zero) = (
+            vec![Complex64::default(); n],
+            vec![Complex64::default(); n],
+            vec![Complex64::default(); n],
+        );
+        fill_ratios(z, &mut exact);
+        fill_ratios_upward(z, &mut up);
+        fill_ratios_zero_start(z, &mut zero);
+        let mut worst_zero: f64 = 0.0;
+        for k in 0..n {
+            assert!(
+                (up[k] - exact[k]).norm() < 1e-10 * exact[k].norm(),
+                "upward k={k}"
+            );
+            worst_zero = worst_zero.max((zero[k] - exact[k]).norm() / exact[k].norm());
+        }
+        // BHMIE's zero start only 15 orders above |z| is not fully damped: it agrees to
+        // about 9 digits here (measured 2e-9), which is why it is an alternative only.
+        assert!(worst_zero < 1e-6, "zero start {worst_zero:e}");
     }
 }

@@ -30,6 +30,7 @@ pub mod amplitude;
 pub mod batch;
 pub mod error;
 pub mod logderiv;
+pub mod reference;
 pub mod series;
 pub mod terms;
 

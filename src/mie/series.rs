@@ -103,10 +103,16 @@ impl MieSeries {
 /// Check `m` and `x` against the accepted domain.
 pub fn validate(m: Complex64, x: f64) -> Result<(), MieError> {
     if !m.re.is_finite() {
-        return Err(MieError::NonFinite { field: "Re(m)", value: m.re });
+        return Err(MieError::NonFinite {
+            field: "Re(m)",
+            value: m.re,
+        });
     }
     if !m.im.is_finite() {
-        return Err(MieError::NonFinite { field: "Im(m)", value: m.im });
+        return Err(MieError::NonFinite {
+            field: "Im(m)",
+            value: m.im,
+        });
     }
     if m.im < 0.0 {
         return Err(MieError::NegativeAbsorption { im: m.im });
@@ -118,13 +124,28 @@ pub fn validate(m: Complex64, x: f64) -> Result<(), MieError> {
         return Err(MieError::InvalidSizeParameter { x });
     }
     if !(X_MIN..=X_MAX).contains(&x) {
-        return Err(MieError::OutOfRange { field: "x", value: x, min: X_MIN, max: X_MAX });
+        return Err(MieError::OutOfRange {
+            field: "x",
+            value: x,
+            min: X_MIN,
+            max: X_MAX,
+        });
     }
     if m.re > M_MAX {
-        return Err(MieError::OutOfRange { field: "Re(m)", value: m.re, min: 0.0, max: M_MAX });
+        return Err(MieError::OutOfRange {
+            field: "Re(m)",
+            value: m.re,
+            min: 0.0,
+            max: M_MAX,
+        });
     }
     if m.im > M_MAX {
-        return Err(MieError::OutOfRange { field: "Im(m)", value: m.im, min: 0.0, max: M_MAX });
+        return Err(MieError::OutOfRange {
+            field: "Im(m)",
+            value: m.im,
+            min: 0.0,
+            max: M_MAX,
+        });
     }
     Ok(())
 }
@@ -132,8 +153,10 @@ pub fn validate(m: Complex64, x: f64) -> Result<(), MieError> {
 /// Reusable buffers for evaluating many spheres without allocating per sphere.
 #[derive(Debug, Default, Clone)]
 pub struct MieSolver {
-    d: Vec<Complex64>,
-    dpsi: Vec<f64>,
+    /// `R_n(m x) = psi_{n+1}(mx) / psi_n(mx)`, `n = 1..=N`.
+    ratio_mx: Vec<Complex64>,
+    /// `R_k(x)` for `k = n_osc..=N` (orders above the turning point).
+    ratio_x: Vec<f64>,
     series: MieSeries,
 }
 
@@ -162,7 +185,7 @@ impl MieSolver {
             Terms::Wiscombe => (wiscombe_terms(x), usize::MAX),
             Terms::Fixed(n) => (n.max(1), usize::MAX),
         };
-        self.fill_log_derivative(m * x, n_terms, options.log_derivative);
+        self.fill_ratios(m * x, n_terms, options.log_derivative);
         self.evaluate(m, x, n_terms, stop_from);
         Ok(&self.series)
     }
@@ -172,13 +195,13 @@ impl MieSolver {
         self.series
     }
 
-    fn fill_log_derivative(&mut self, z: Complex64, n_terms: usize, method: LogDerivative) {
-        self.d.clear();
-        self.d.resize(n_terms, Complex64::default());
+    fn fill_ratios(&mut self, z: Complex64, n_terms: usize, method: LogDerivative) {
+        self.ratio_mx.clear();
+        self.ratio_mx.resize(n_terms, Complex64::default());
         match method {
-            LogDerivative::Lentz => logderiv::fill_downward(z, &mut self.d),
-            LogDerivative::Upward => logderiv::fill_upward(z, &mut self.d),
-            LogDerivative::ZeroStart => logderiv::fill_downward_zero_start(z, &mut self.d),
+            LogDerivative::Lentz => logderiv::fill_ratios(z, &mut self.ratio_mx),
+            LogDerivative::Upward => logderiv::fill_ratios_upward(z, &mut self.ratio_mx),
+            LogDerivative::ZeroStart => logderiv::fill_ratios_zero_start(z, &mut self.ratio_mx),
         }
     }
 
@@ -189,10 +212,17 @@ impl MieSolver {
     /// `xi_n = psi_n - i chi_n`), and `b_n` likewise with `m D` for `D/m`.
     ///
     /// `psi_n(x)` comes from the upward recurrence while `n <= x`, where it oscillates
-    /// and the recurrence is stable, and above that from `psi_n = psi_{n-1} / (D_n(x) +
-    /// n/x)` with `D_n(x)` by downward recurrence. There `psi_n` is the minimal solution
-    /// and the upward recurrence would lose all digits for small `x`; the numerator is
-    /// then written `P_a = psi_n (D/m - D_n(x))`, which has no cancellation.
+    /// and the recurrence is stable, and above that from `psi_n = psi_{n-1} R_{n-1}(x)`
+    /// with the ratio `R_k = psi_{k+1}/psi_k` by downward recurrence. There `psi_n` is
+    /// the minimal solution and the upward recurrence would lose all digits for small
+    /// `x`; the numerators are then written without cancellation, with
+    /// `D_n(z) = (n+1)/z - R_n(z)`:
+    ///
+    /// `P_a = psi_n [ (n+1)/x (1-m)(1+m)/m^2 - R_n(mx)/m + R_n(x) ]`,
+    /// `P_b = psi_n [ R_n(x) - m R_n(mx) ]`.
+    ///
+    /// (The plain forms `psi_n (D/m - D_n(x))` cancel two terms of size `(n+1)/x` and
+    /// lose `1/x^2` in relative precision: measured, g was off by 1e-3 at `x = 1e-6`.)
     /// `chi_n(x)` is the dominant solution and the upward recurrence is stable for it.
     ///
     /// Absorption is summed per term as `Re(a) - |a|^2 = -Im(P_a conj(Q_a)) / |P_a - i
@@ -202,13 +232,16 @@ impl MieSolver {
     /// (tested) checks the two routes against each other.
     fn evaluate(&mut self, m: Complex64, x: f64, n_terms: usize, stop_from: usize) {
         let inv_x = 1.0 / x;
-        let inv_m = m.inv();
+        let inv_m = logderiv::recip(m);
+        let inv_z = inv_m * inv_x;
+        // (1 - m)(1 + m) / m^2 / x: exact for m near 1, where 1/m^2 - 1 would round.
+        let contrast = (1.0 - m) * (1.0 + m) * inv_m * inv_m * inv_x;
 
-        // Orders above the turning point use psi_n from ratios.
+        // Orders above the turning point use psi_n from ratios R_k(x), k >= n_osc.
         let n_osc = (x.floor() as usize).min(n_terms);
-        self.dpsi.clear();
-        self.dpsi.resize(n_terms - n_osc, 0.0);
-        logderiv::fill_downward_real(x, n_osc + 1, &mut self.dpsi);
+        self.ratio_x.clear();
+        self.ratio_x.resize(n_terms - n_osc + 1, 0.0);
+        logderiv::fill_ratios_real(x, n_osc, &mut self.ratio_x);
 
         let series = &mut self.series;
         series.m = m;
@@ -236,22 +269,25 @@ impl MieSolver {
         for n in 1..=n_terms {
             let nf = n as f64;
             let n_x = nf * inv_x;
-            let dn = self.d[n - 1];
-            let da = dn * inv_m;
-            let db = dn * m;
+            let r_mx = self.ratio_mx[n - 1];
+            let d = inv_z * (nf + 1.0) - r_mx;
+            // D/m + n/x and m D + n/x
+            let da = d * inv_m + n_x;
+            let db = d * m + n_x;
 
             let chi = (2.0 * nf - 1.0) * inv_x * chi_1 - chi_2;
             let (psi, pa, pb) = if n <= n_osc {
                 let psi = (2.0 * nf - 1.0) * inv_x * psi_1 - psi_2;
-                (psi, (da + n_x) * psi - psi_1, (db + n_x) * psi - psi_1)
+                (psi, da * psi - psi_1, db * psi - psi_1)
             } else {
-                let dp = self.dpsi[n - n_osc - 1];
-                let psi = psi_1 / (dp + n_x);
-                (psi, (da - dp) * psi, (db - dp) * psi)
+                let psi = psi_1 * self.ratio_x[n - 1 - n_osc];
+                let r_x = self.ratio_x[n - n_osc];
+                let pa = (contrast * (nf + 1.0) - r_mx * inv_m + r_x) * psi;
+                let pb = (r_x - m * r_mx) * psi;
+                (psi, pa, pb)
             };
-            let qa = (da + n_x) * chi - chi_1;
-            let qb = (db + n_x) * chi - chi_1;
-
+            let qa = da * chi - chi_1;
+            let qb = db * chi - chi_1;
             let [(an, abs_a), (bn, abs_b)] = coefficients(pa, qa, pb, qb);
 
             // 1/n and 1/(n+1) give both weights of the asymmetry sum with one division:
@@ -297,7 +333,11 @@ impl MieSolver {
             qsca,
             qabs,
             qback: inv_x2 * sum_back.norm_sqr(),
-            g: if sum_sca > 0.0 { 2.0 * sum_g / sum_sca } else { 0.0 },
+            g: if sum_sca > 0.0 {
+                2.0 * sum_g / sum_sca
+            } else {
+                0.0
+            },
         };
     }
 }
@@ -309,7 +349,12 @@ impl MieSolver {
 /// far inside the double range over the accepted domain (at most about 1e160, for
 /// `x = 1e-9` and `Re m -> 0`); if it ever left it, the separate divisions are used.
 #[inline(always)]
-fn coefficients(pa: Complex64, qa: Complex64, pb: Complex64, qb: Complex64) -> [(Complex64, f64); 2] {
+fn coefficients(
+    pa: Complex64,
+    qa: Complex64,
+    pb: Complex64,
+    qb: Complex64,
+) -> [(Complex64, f64); 2] {
     // P - i Q = (P.re + Q.im) + i (P.im - Q.re)
     let da = Complex64::new(pa.re + qa.im, pa.im - qa.re);
     let db = Complex64::new(pb.re + qb.im, pb.im - qb.re);
