@@ -18,3 +18,4 @@
 pub mod mie;
 pub mod plot;
 pub mod quadrature;
+pub mod timing;

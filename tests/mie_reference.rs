@@ -66,7 +66,7 @@ fn check_regime(regime: &str) -> usize {
             ("qback", e.qback, t.qback),
             ("S", e.s, t.s),
         ] {
-            if !(err <= tol) {
+            if err.is_nan() || err > tol {
                 failures.push(format!(
                     "{} (m={}, x={}): {name} error {err:.2e} > {tol:.1e}",
                     case.name,

@@ -32,6 +32,7 @@ pub mod error;
 pub mod logderiv;
 pub mod reference;
 pub mod series;
+pub mod study;
 pub mod terms;
 
 pub use amplitude::{Amplitudes, Mueller};

@@ -5,7 +5,7 @@
 //! repeats, each repeat long enough (>= 0.2 s, 0.02 s with `--quick`) to swamp the clock.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use num_complex::Complex64;
@@ -38,33 +38,7 @@ pub struct BenchArgs {
     only: Option<String>,
 }
 
-/// Seconds per call: median over `repeats` runs of enough calls to fill `min_time`.
-fn time_per_call(min_time: Duration, repeats: usize, mut f: impl FnMut()) -> f64 {
-    f(); // warm up caches and buffers
-    let mut calls = 1usize;
-    loop {
-        let t = Instant::now();
-        for _ in 0..calls {
-            f();
-        }
-        if t.elapsed() >= min_time / 4 || calls > 1 << 30 {
-            break;
-        }
-        calls *= 2;
-    }
-    let calls = ((calls as f64) * 4.0).ceil() as usize;
-    let mut samples: Vec<f64> = (0..repeats)
-        .map(|_| {
-            let t = Instant::now();
-            for _ in 0..calls {
-                f();
-            }
-            t.elapsed().as_secs_f64() / calls as f64
-        })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    samples[samples.len() / 2]
-}
+use microscatter::timing::seconds_per_call as time_per_call;
 
 pub struct Workload {
     pub name: &'static str,
@@ -87,30 +61,49 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
             continue;
         }
         let seconds = time_per_call(min_time, repeats, || {
-            black_box(solver.solve(black_box(m), black_box(x)).unwrap().efficiencies());
+            black_box(
+                solver
+                    .solve(black_box(m), black_box(x))
+                    .unwrap()
+                    .efficiencies(),
+            );
         });
-        out.push(Workload { name, what, seconds });
+        out.push(Workload {
+            name,
+            what,
+            seconds,
+        });
     }
 
     let mu: Vec<f64> = (0..1000).map(|i| -1.0 + 2.0 * i as f64 / 999.0).collect();
     let mut amps = vec![Amplitudes::default(); mu.len()];
     if wanted("s_1000_x1e3") {
-    let seconds = time_per_call(min_time, repeats, || {
-        let series = solver.solve(m, 1e3).unwrap();
-        series.amplitudes_into(black_box(&mu), &mut amps);
-        black_box(&amps);
-    });
-    out.push(Workload { name: "s_1000_x1e3", what: "S1, S2 at 1000 angles, x = 1000 (incl. a_n, b_n)", seconds });
+        let seconds = time_per_call(min_time, repeats, || {
+            let series = solver.solve(m, 1e3).unwrap();
+            series.amplitudes_into(black_box(&mu), &mut amps);
+            black_box(&amps);
+        });
+        out.push(Workload {
+            name: "s_1000_x1e3",
+            what: "S1, S2 at 1000 angles, x = 1000 (incl. a_n, b_n)",
+            seconds,
+        });
     }
 
-    let xs: Vec<f64> = (0..10_000).map(|i| 1.0 + 99.0 * i as f64 / 9_999.0).collect();
+    let xs: Vec<f64> = (0..10_000)
+        .map(|i| 1.0 + 99.0 * i as f64 / 9_999.0)
+        .collect();
     if wanted("spheres_10k") {
-    let seconds = time_per_call(min_time, repeats, || {
-        for &x in &xs {
-            black_box(solver.solve(m, x).unwrap().efficiencies());
-        }
-    });
-    out.push(Workload { name: "spheres_10k", what: "10,000 spheres, x in [1, 100], one thread", seconds });
+        let seconds = time_per_call(min_time, repeats, || {
+            for &x in &xs {
+                black_box(solver.solve(m, x).unwrap().efficiencies());
+            }
+        });
+        out.push(Workload {
+            name: "spheres_10k",
+            what: "10,000 spheres, x in [1, 100], one thread",
+            seconds,
+        });
     }
     if !wanted("spheres_10k_parallel") {
         return out;
@@ -119,7 +112,9 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
     let seconds = time_per_call(min_time, repeats, || {
         let sum: f64 = xs
             .par_iter()
-            .map_init(MieSolver::new, |s, &x| s.solve(m, x).unwrap().efficiencies().qext)
+            .map_init(MieSolver::new, |s, &x| {
+                s.solve(m, x).unwrap().efficiencies().qext
+            })
             .sum();
         black_box(sum);
     });
@@ -132,14 +127,22 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
 }
 
 pub fn run(args: BenchArgs) -> CliResult {
-    let (min_time, repeats) =
-        if args.quick { (Duration::from_millis(20), 3) } else { (Duration::from_millis(200), 7) };
+    let (min_time, repeats) = if args.quick {
+        (Duration::from_millis(20), 3)
+    } else {
+        (Duration::from_millis(200), 7)
+    };
     let Suite::Mie = args.suite;
     let results = mie_suite(min_time, repeats, args.only.as_deref());
     if args.json {
         let workloads: serde_json::Map<String, serde_json::Value> = results
             .iter()
-            .map(|w| (w.name.to_string(), json!({"seconds": w.seconds, "what": w.what})))
+            .map(|w| {
+                (
+                    w.name.to_string(),
+                    json!({"seconds": w.seconds, "what": w.what}),
+                )
+            })
             .collect();
         let doc = json!({
             "workloads": workloads,
@@ -150,9 +153,17 @@ pub fn run(args: BenchArgs) -> CliResult {
     } else {
         println!("{:<22} {:>14}  what", "workload", "time/call");
         for w in &results {
-            println!("{:<22} {:>14}  {}", w.name, format_seconds(w.seconds), w.what);
+            println!(
+                "{:<22} {:>14}  {}",
+                w.name,
+                format_seconds(w.seconds),
+                w.what
+            );
         }
-        println!("(median of {repeats} repeats; rayon threads: {})", rayon::current_num_threads());
+        println!(
+            "(median of {repeats} repeats; rayon threads: {})",
+            rayon::current_num_threads()
+        );
     }
     Ok(())
 }

@@ -1,12 +1,94 @@
-//! `microscatter demo`.
+//! `microscatter demo`: the main job. Checks the Lorenz-Mie core against the 40-digit
+//! references, times it, and writes every chart into `plots/`.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use clap::Args;
 
+use microscatter::mie::reference::{compare, reference_set};
+use microscatter::mie::MieSolver;
+
+use super::bench::{format_seconds, mie_suite};
+use super::plot::{write_charts, Which};
 use super::CliResult;
 
 #[derive(Args)]
-pub struct DemoArgs {}
+pub struct DemoArgs {
+    /// Directory for the charts.
+    #[arg(long, default_value = "plots")]
+    out: PathBuf,
+    /// Short timing runs: a smoke test of the whole job (used by CI).
+    #[arg(long)]
+    quick: bool,
+}
 
-pub fn run(_args: DemoArgs) -> CliResult {
-    Err("not yet".into())
+pub fn run(args: DemoArgs) -> CliResult {
+    let start = Instant::now();
+    println!("microscatter demo: Lorenz-Mie core\n");
+
+    // 1. Accuracy against the references, by regime.
+    let set = reference_set();
+    println!(
+        "1. Accuracy against {} reference spheres ({}; {}):",
+        set.cases.len(),
+        set.generator,
+        set.generated_with
+    );
+    let mut by_regime: BTreeMap<&str, (usize, [f64; 6])> = BTreeMap::new();
+    let mut solver = MieSolver::new();
+    for case in &set.cases {
+        let series = solver
+            .solve(case.m(), case.x)
+            .map_err(|e| format!("{}: {e}", case.name))?;
+        let e = compare(series, case);
+        let entry = by_regime
+            .entry(case.regime.as_str())
+            .or_insert((0, [0.0; 6]));
+        entry.0 += 1;
+        for (w, v) in entry
+            .1
+            .iter_mut()
+            .zip([e.qext, e.qsca, e.qabs, e.g, e.qback, e.s])
+        {
+            *w = w.max(v);
+        }
+    }
+    println!(
+        "   {:<18} {:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "regime", "cases", "Q_ext", "Q_sca", "Q_abs", "g", "Q_back", "S1,S2"
+    );
+    for (regime, (count, w)) in &by_regime {
+        println!(
+            "   {regime:<18} {count:>5} {:>9.1e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9.1e} {:>9.1e}",
+            w[0], w[1], w[2], w[3], w[4], w[5]
+        );
+    }
+    println!("   (worst relative error per regime; near_one loses ~1e-16/|m-1| by nature)\n");
+
+    // 2. Speed.
+    let (min_time, repeats) = if args.quick {
+        (Duration::from_millis(10), 3)
+    } else {
+        (Duration::from_millis(200), 5)
+    };
+    println!("2. Speed (m = 1.5 + 0.01i; see BENCHMARKS.md for the peers):");
+    for w in mie_suite(min_time, repeats, None) {
+        println!(
+            "   {:<22} {:>12}  {}",
+            w.name,
+            format_seconds(w.seconds),
+            w.what
+        );
+    }
+    println!();
+
+    // 3. Charts.
+    println!("3. Charts:");
+    for path in write_charts(Which::All, &args.out, args.quick)? {
+        println!("   wrote {}", path.display());
+    }
+    println!("\ndone in {:.1} s", start.elapsed().as_secs_f64());
+    Ok(())
 }

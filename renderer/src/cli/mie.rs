@@ -34,9 +34,7 @@ pub struct MieArgs {
 
 /// Parse `1.5`, `1.5+0.01i`, `1.5-0.01i`, `1.33+1e-5i`, `1.5+i0.01`.
 pub fn parse_index(text: &str) -> Result<Complex64, String> {
-    let bad = || {
-        format!("--m {text:?} is not a refractive index: write it as 1.5 or 1.5+0.01i")
-    };
+    let bad = || format!("--m {text:?} is not a refractive index: write it as 1.5 or 1.5+0.01i");
     let s: String = text.chars().filter(|c| !c.is_whitespace()).collect();
     if let Some(body) = s.strip_suffix(['i', 'j']) {
         // Find the sign that separates the real and imaginary parts: the last + or -
@@ -61,7 +59,9 @@ pub fn parse_index(text: &str) -> Result<Complex64, String> {
         let im: f64 = im.trim_start_matches('+').parse().map_err(|_| bad())?;
         Ok(Complex64::new(re, im))
     } else {
-        s.parse::<f64>().map(|re| Complex64::new(re, 0.0)).map_err(|_| bad())
+        s.parse::<f64>()
+            .map(|re| Complex64::new(re, 0.0))
+            .map_err(|_| bad())
     }
 }
 
@@ -77,7 +77,9 @@ pub fn run(args: MieArgs) -> CliResult {
     let q = sphere.efficiencies();
     for (i, a) in args.angles_deg.iter().enumerate() {
         if !(0.0..=180.0).contains(a) {
-            return Err(format!("--angles-deg value {i} is {a}: scattering angles are 0 to 180 degrees"));
+            return Err(format!(
+                "--angles-deg value {i} is {a}: scattering angles are 0 to 180 degrees"
+            ));
         }
     }
     let rows: Vec<_> = args
@@ -107,7 +109,8 @@ pub fn run(args: MieArgs) -> CliResult {
             "qext": q.qext, "qsca": q.qsca, "qabs": q.qabs, "qback": q.qback, "g": q.g,
             "angles": angles,
         });
-        writeln!(out, "{}", serde_json::to_string_pretty(&doc).unwrap()).map_err(|e| e.to_string())?;
+        writeln!(out, "{}", serde_json::to_string_pretty(&doc).unwrap())
+            .map_err(|e| e.to_string())?;
         return Ok(());
     }
     write_summary(&mut out, m, x, sphere.n_terms(), &q).map_err(|e| e.to_string())?;
@@ -135,19 +138,35 @@ fn write_summary(
     n_terms: usize,
     q: &Efficiencies,
 ) -> std::io::Result<()> {
-    writeln!(out, "Lorenz-Mie sphere  m = {}{:+}i  x = {x}  ({n_terms} terms)", m.re, m.im)?;
+    writeln!(
+        out,
+        "Lorenz-Mie sphere  m = {}{:+}i  x = {x}  ({n_terms} terms)",
+        m.re, m.im
+    )?;
     writeln!(out, "  Q_ext  = {:.15e}   extinction efficiency", q.qext)?;
     writeln!(out, "  Q_sca  = {:.15e}   scattering efficiency", q.qsca)?;
     writeln!(out, "  Q_abs  = {:.15e}   absorption efficiency", q.qabs)?;
-    writeln!(out, "  Q_back = {:.15e}   backscattering efficiency", q.qback)?;
-    writeln!(out, "  g      = {:.15e}   asymmetry parameter <cos theta>", q.g)?;
+    writeln!(
+        out,
+        "  Q_back = {:.15e}   backscattering efficiency",
+        q.qback
+    )?;
+    writeln!(
+        out,
+        "  g      = {:.15e}   asymmetry parameter <cos theta>",
+        q.g
+    )?;
     let albedo = if q.qext > 0.0 { q.qsca / q.qext } else { 0.0 };
-    writeln!(out, "  albedo = {albedo:.15e}   single-scattering albedo Q_sca/Q_ext")
+    writeln!(
+        out,
+        "  albedo = {albedo:.15e}   single-scattering albedo Q_sca/Q_ext"
+    )
 }
 
 fn run_batch_file(path: &PathBuf) -> CliResult {
     let text = if path.as_os_str() == "-" {
-        std::io::read_to_string(std::io::stdin()).map_err(|e| format!("reading standard input: {e}"))?
+        std::io::read_to_string(std::io::stdin())
+            .map_err(|e| format!("reading standard input: {e}"))?
     } else {
         std::fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?
     };
