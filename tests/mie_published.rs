@@ -83,7 +83,7 @@ fn wiscombe_miev0_case_14_amplitudes() {
         let s = sphere.amplitudes(if deg == 180.0 {
             -1.0
         } else {
-            (deg as f64).to_radians().cos()
+            deg.to_radians().cos()
         });
         let s1 = s.s1.conj();
         let s2 = s.s2.conj();
