@@ -80,6 +80,7 @@ fn wiscombe_miev0_case_14_amplitudes() {
     ];
     let sphere = mie(Complex64::new(1.5, 1.0), 1.0).unwrap();
     for (deg, s1r, s1i, s2r, s2i) in rows {
+        let deg: f64 = deg;
         let s = sphere.amplitudes(if deg == 180.0 {
             -1.0
         } else {
