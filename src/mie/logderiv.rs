@@ -120,35 +120,52 @@ pub fn fill_ratios(z: Complex64, out: &mut [Complex64]) {
         }
     };
     let inv_z = recip(z);
+    let inv_z2 = inv_z * inv_z;
     // (hi, lo) = (psi_n, psi_{n-1}) unnormalised, starting at n = n_top with psi = 1.
     let mut hi = Complex64::new(1.0, 0.0);
     let mut lo = f_top;
-    // One step down, n -> n-1: psi_{n-2} = (2n-1)/z psi_{n-1} - psi_n.
-    let step = |n: usize, hi: &mut Complex64, lo: &mut Complex64| {
-        let next = inv_z * (2 * n - 1) as f64 * *lo - *hi;
-        *hi = *lo;
-        *lo = next;
-        let size = hi
-            .re
-            .abs()
-            .max(hi.im.abs())
-            .max(lo.re.abs().max(lo.im.abs()));
-        if !(1e-100..=1e100).contains(&size) {
-            let scale = 1.0 / size;
+    // Keep |hi|^2 + |lo|^2 inside [1e-200, 1e200] (a sum of squares: cheaper than a
+    // NaN-aware max, and never small unless both values are).
+    let rescale = |hi: &mut Complex64, lo: &mut Complex64| {
+        let size = hi.norm_sqr() + lo.norm_sqr();
+        if !(1e-200..=1e200).contains(&size) {
+            let scale = 1.0 / size.sqrt();
             *hi *= scale;
             *lo *= scale;
         }
     };
+    // Two orders at once, n -> n-2, with k_n = (2n-1)/z:
+    //   psi_{n-2} = k_n psi_{n-1} - psi_n
+    //   psi_{n-3} = (k_{n-1} k_n - 1) psi_{n-1} - k_{n-1} psi_n
+    // Both depend only on (psi_n, psi_{n-1}), so the serial chain is one complex
+    // multiply-add per two orders.
+    let double = |n: usize, hi: Complex64, lo: Complex64| {
+        let (k_n, k_n1) = (inv_z * (2 * n - 1) as f64, inv_z * (2 * n - 3) as f64);
+        let c = inv_z2 * ((2 * n - 1) * (2 * n - 3)) as f64 - 1.0;
+        (k_n * lo - hi, c * lo - k_n1 * hi)
+    };
+    let mut n = n_top;
     // Above the highest needed order: recur without output, down to n = N + 1.
-    for n in (n_max + 2..=n_top).rev() {
-        step(n, &mut hi, &mut lo);
+    while n >= n_max + 3 {
+        (hi, lo) = double(n, hi, lo);
+        rescale(&mut hi, &mut lo);
+        n -= 2;
+    }
+    if n == n_max + 2 {
+        (hi, lo) = (lo, inv_z * (2 * n - 1) as f64 * lo - hi);
+        n -= 1;
     }
     // At order n: R_{n-1} = psi_n / psi_{n-1} = hi / lo.
-    for n in (2..=n_max + 1).rev() {
+    while n >= 3 {
         out[n - 2] = div(hi, lo);
-        if n > 2 {
-            step(n, &mut hi, &mut lo);
-        }
+        let (p2, p3) = double(n, hi, lo);
+        out[n - 3] = div(lo, p2);
+        (hi, lo) = (p2, p3);
+        rescale(&mut hi, &mut lo);
+        n -= 2;
+    }
+    if n == 2 {
+        out[0] = div(hi, lo);
     }
 }
 

@@ -12,8 +12,12 @@ use super::terms::{max_terms, wiscombe_terms, CONVERGED_REL};
 pub const X_MIN: f64 = 1e-9;
 /// See [`X_MIN`].
 pub const X_MAX: f64 = 1e7;
-/// Largest accepted `|Re m|` and `Im m` (validated up to 10).
+/// Largest accepted `Re m` and `Im m` (validated up to 10).
 pub const M_MAX: f64 = 1e3;
+/// Smallest accepted `|m|` (validated down to 0.01). Together with [`X_MIN`] and
+/// [`M_MAX`] this keeps every intermediate of the series inside the double range
+/// (see `coefficients`).
+pub const M_MIN: f64 = 1e-3;
 
 /// How `D_n(m x)` is computed. Only [`LogDerivative::Lentz`] is exact everywhere; the
 /// others exist so their cost and error can be measured against it
@@ -139,6 +143,14 @@ pub fn validate(m: Complex64, x: f64) -> Result<(), MieError> {
             max: M_MAX,
         });
     }
+    if m.norm() < M_MIN {
+        return Err(MieError::OutOfRange {
+            field: "|m|",
+            value: m.norm(),
+            min: M_MIN,
+            max: f64::INFINITY,
+        });
+    }
     if m.im > M_MAX {
         return Err(MieError::OutOfRange {
             field: "Im(m)",
@@ -157,7 +169,47 @@ pub struct MieSolver {
     ratio_mx: Vec<Complex64>,
     /// `R_k(x)` for `k = n_osc..=N` (orders above the turning point).
     ratio_x: Vec<f64>,
+    /// `psi_n(x)`, `chi_n(x)` for `n = 0..=N+1`.
+    psi: Vec<f64>,
+    chi: Vec<f64>,
+    /// `a_n`, `b_n` as structure of arrays, and the absorption parts summed.
+    coef: Coefficients,
+    /// `[(2n+1)/(n(n+1)), (n-1)(n+1)/n]` for `n = 1..`, grown on demand (the weights of
+    /// the asymmetry sums, kept to take divisions out of the summation loop).
+    weights: Vec<[f64; 2]>,
     series: MieSeries,
+}
+
+/// Structure-of-arrays output of the coefficient pass (vectorisable layout).
+#[derive(Debug, Default, Clone)]
+struct Coefficients {
+    a_re: Vec<f64>,
+    a_im: Vec<f64>,
+    b_re: Vec<f64>,
+    b_im: Vec<f64>,
+    absorption: Vec<f64>,
+}
+
+impl Coefficients {
+    fn resize(&mut self, n: usize) {
+        for v in [
+            &mut self.a_re,
+            &mut self.a_im,
+            &mut self.b_re,
+            &mut self.b_im,
+            &mut self.absorption,
+        ] {
+            ensure_len(v, n);
+        }
+    }
+}
+
+/// Grow a scratch buffer to at least `n` elements; its contents are overwritten by the
+/// caller, so it is neither cleared nor shrunk (no memset per sphere).
+fn ensure_len<T: Default + Clone>(v: &mut Vec<T>, n: usize) {
+    if v.len() < n {
+        v.resize(n, T::default());
+    }
 }
 
 impl MieSolver {
@@ -186,7 +238,9 @@ impl MieSolver {
             Terms::Fixed(n) => (n.max(1), usize::MAX),
         };
         self.fill_ratios(m * x, n_terms, options.log_derivative);
-        self.evaluate(m, x, n_terms, stop_from);
+        self.riccati_bessel(x, n_terms);
+        self.coefficients(m, x, n_terms);
+        self.sum(m, x, n_terms, stop_from);
         Ok(&self.series)
     }
 
@@ -196,127 +250,198 @@ impl MieSolver {
     }
 
     fn fill_ratios(&mut self, z: Complex64, n_terms: usize, method: LogDerivative) {
-        self.ratio_mx.clear();
-        self.ratio_mx.resize(n_terms, Complex64::default());
+        ensure_len(&mut self.ratio_mx, n_terms);
+        let out = &mut self.ratio_mx[..n_terms];
         match method {
-            LogDerivative::Lentz => logderiv::fill_ratios(z, &mut self.ratio_mx),
-            LogDerivative::Upward => logderiv::fill_ratios_upward(z, &mut self.ratio_mx),
-            LogDerivative::ZeroStart => logderiv::fill_ratios_zero_start(z, &mut self.ratio_mx),
+            LogDerivative::Lentz => logderiv::fill_ratios(z, out),
+            LogDerivative::Upward => logderiv::fill_ratios_upward(z, out),
+            LogDerivative::ZeroStart => logderiv::fill_ratios_zero_start(z, out),
         }
     }
 
-    /// The series proper. Per order `n`, with `D = D_n(m x)`:
+    /// `psi_n(x)` and `chi_n(x)` for `n = 0..=N+1` (`chi_n = -x y_n(x)`, so
+    /// `xi_n = psi_n - i chi_n`).
     ///
-    /// `a_n = P_a / (P_a - i Q_a)`, `P_a = (D/m + n/x) psi_n - psi_{n-1}`,
-    /// `Q_a = (D/m + n/x) chi_n - chi_{n-1}` (Bohren & Huffman eq. 4.88 with
-    /// `xi_n = psi_n - i chi_n`), and `b_n` likewise with `m D` for `D/m`.
+    /// `chi_n` is the dominant solution of `f_{n+1} = (2n+1)/x f_n - f_{n-1}` and the
+    /// upward recurrence is stable for it. `psi_n` uses the same recurrence while
+    /// `n <= x`, where it oscillates and the recurrence is stable; above the turning
+    /// point `psi_n` is the minimal solution, the recurrence would lose every digit for
+    /// small `x`, and `psi_{n} = psi_{n-1} R_{n-1}(x)` with `R_k` from the downward
+    /// recurrence is used instead.
+    #[inline(never)]
+    fn riccati_bessel(&mut self, x: f64, n_terms: usize) {
+        let inv_x = 1.0 / x;
+        let n_osc = (x.floor() as usize).min(n_terms);
+        ensure_len(&mut self.ratio_x, n_terms - n_osc + 1);
+        logderiv::fill_ratios_real(x, n_osc, &mut self.ratio_x[..n_terms - n_osc + 1]);
+
+        ensure_len(&mut self.psi, n_terms + 2);
+        ensure_len(&mut self.chi, n_terms + 2);
+        let (psi, chi) = (&mut self.psi[..n_terms + 2], &mut self.chi[..n_terms + 2]);
+        let (sin_x, cos_x) = x.sin_cos();
+        psi[0] = sin_x;
+        chi[0] = cos_x;
+        // f_{n} = k_n f_{n-1} - f_{n-2}, k_n = (2n-1)/x, two orders at a time:
+        //   f_{n+1} = (k_{n+1} k_n - 1) f_{n-1} - k_{n+1} f_{n-2},
+        // so the serial chain is one multiply-add per two orders.
+        // f_{-1}: psi_{-1} = cos x, chi_{-1} = -sin x.
+        let (mut psi_2, mut psi_1) = (cos_x, sin_x);
+        let (mut chi_2, mut chi_1) = (-sin_x, cos_x);
+        let k = |n: usize| (2 * n - 1) as f64 * inv_x;
+        let mut n = 1;
+        while n < n_terms + 2 {
+            let (k0, k1) = (k(n), k(n + 1));
+            let c = k1 * k0 - 1.0;
+            let chi_n = k0 * chi_1 - chi_2;
+            let chi_n1 = c * chi_1 - k1 * chi_2;
+            chi[n] = chi_n;
+            if n + 1 < n_terms + 2 {
+                chi[n + 1] = chi_n1;
+            }
+            if n + 1 <= n_osc {
+                let psi_n = k0 * psi_1 - psi_2;
+                let psi_n1 = c * psi_1 - k1 * psi_2;
+                psi[n] = psi_n;
+                psi[n + 1] = psi_n1;
+                (psi_2, psi_1) = (psi_n, psi_n1);
+            } else if n <= n_osc {
+                psi[n] = k0 * psi_1 - psi_2;
+            }
+            (chi_2, chi_1) = (chi_n, chi_n1);
+            n += 2;
+        }
+        // Above the turning point: psi_n = psi_{n-1} R_{n-1}(x).
+        for n in n_osc + 1..n_terms + 2 {
+            psi[n] = psi[n - 1] * self.ratio_x[n - 1 - n_osc];
+        }
+    }
+
+    /// `a_n`, `b_n` and their absorption parts for `n = 1..=N`, with no dependency
+    /// between orders (the loop vectorises).
     ///
-    /// `psi_n(x)` comes from the upward recurrence while `n <= x`, where it oscillates
-    /// and the recurrence is stable, and above that from `psi_n = psi_{n-1} R_{n-1}(x)`
-    /// with the ratio `R_k = psi_{k+1}/psi_k` by downward recurrence. There `psi_n` is
-    /// the minimal solution and the upward recurrence would lose all digits for small
-    /// `x`; the numerators are then written without cancellation, with
-    /// `D_n(z) = (n+1)/z - R_n(z)`:
+    /// With `D_n(z) = (n+1)/z - R_n(z)` and the recurrence `f_{n-1} = (2n+1)/x f_n -
+    /// f_{n+1}`, Bohren & Huffman's `a_n = [(D/m + n/x) psi_n - psi_{n-1}] / [(D/m +
+    /// n/x) xi_n - xi_{n-1}]` (eq. 4.88) becomes
     ///
-    /// `P_a = psi_n [ (n+1)/x (1-m)(1+m)/m^2 - R_n(mx)/m + R_n(x) ]`,
-    /// `P_b = psi_n [ R_n(x) - m R_n(mx) ]`.
+    /// `a_n = P_a / (P_a - i Q_a)`, `P_a = u_a psi_n + psi_{n+1}`, `Q_a = u_a chi_n +
+    /// chi_{n+1}`, `u_a = (n+1)/x (1-m)(1+m)/m^2 - R_n(mx)/m`,
     ///
-    /// (The plain forms `psi_n (D/m - D_n(x))` cancel two terms of size `(n+1)/x` and
-    /// lose `1/x^2` in relative precision: measured, g was off by 1e-3 at `x = 1e-6`.)
-    /// `chi_n(x)` is the dominant solution and the upward recurrence is stable for it.
+    /// and `b_n` likewise with `u_b = -m R_n(mx)`. This form has no `(n+1)/x` terms that
+    /// cancel: for small `x`, where `psi_{n+1} = psi_n R_n(x)`, `P_b = psi_n (R_n(x) -
+    /// m R_n(mx))` is a difference of two `O(x)` quantities, not of two `O(1/x)` ones
+    /// (storing `D_n` instead measurably lost `1/x^2`: g was off by 1e-3 at `x = 1e-6`).
+    /// `(1-m)(1+m)` is exact for `m` near 1, where `1/m^2 - 1` would round.
     ///
-    /// Absorption is summed per term as `Re(a) - |a|^2 = -Im(P_a conj(Q_a)) / |P_a - i
-    /// Q_a|^2`, exact and free of the cancellation in `Q_ext - Q_sca`; `Q_ext` is then
-    /// `Q_sca + Q_abs`, which keeps full relative precision in the Rayleigh regime where
-    /// `Re(a_1)` is a tiny difference. The optical theorem `Re S(0) = x^2 Q_ext / 4`
-    /// (tested) checks the two routes against each other.
-    fn evaluate(&mut self, m: Complex64, x: f64, n_terms: usize, stop_from: usize) {
+    /// Absorption per term: `Re(a) - |a|^2 = -Im(P_a conj(Q_a)) / |P_a - i Q_a|^2`,
+    /// exact and free of the cancellation in `Q_ext - Q_sca`.
+    ///
+    /// Both reciprocals come from one division, `1/(|d_a|^2 |d_b|^2)`. Over the accepted
+    /// domain (`x >= 1e-9`, `|m| >= 1e-3`, `Re m, Im m <= 1e3`) the product stays below
+    /// about 1e230, inside the double range; `tests/mie_invariants.rs` checks the corners.
+    #[inline(never)]
+    fn coefficients(&mut self, m: Complex64, x: f64, n_terms: usize) {
         let inv_x = 1.0 / x;
         let inv_m = logderiv::recip(m);
-        let inv_z = inv_m * inv_x;
-        // (1 - m)(1 + m) / m^2 / x: exact for m near 1, where 1/m^2 - 1 would round.
         let contrast = (1.0 - m) * (1.0 + m) * inv_m * inv_m * inv_x;
+        self.coef.resize(n_terms);
+        let c = &mut self.coef;
+        let rm = &self.ratio_mx[..n_terms];
+        let psi = &self.psi[..n_terms + 2];
+        let chi = &self.chi[..n_terms + 2];
+        let (a_re, a_im) = (&mut c.a_re[..n_terms], &mut c.a_im[..n_terms]);
+        let (b_re, b_im) = (&mut c.b_re[..n_terms], &mut c.b_im[..n_terms]);
+        let absorption = &mut c.absorption[..n_terms];
+        for i in 0..n_terms {
+            let n1 = (i + 2) as f64; // n + 1
+            let r = rm[i];
+            let ua = contrast * n1 - r * inv_m;
+            let ub = -(m * r);
+            let (p0, p1, c0, c1) = (psi[i + 1], psi[i + 2], chi[i + 1], chi[i + 2]);
+            // P = u psi_n + psi_{n+1}, Q = u chi_n + chi_{n+1}
+            let (pa_re, pa_im, qa_re, qa_im) =
+                (ua.re * p0 + p1, ua.im * p0, ua.re * c0 + c1, ua.im * c0);
+            let (pb_re, pb_im, qb_re, qb_im) =
+                (ub.re * p0 + p1, ub.im * p0, ub.re * c0 + c1, ub.im * c0);
+            // d = P - i Q
+            let (da_re, da_im) = (pa_re + qa_im, pa_im - qa_re);
+            let (db_re, db_im) = (pb_re + qb_im, pb_im - qb_re);
+            let na = da_re * da_re + da_im * da_im;
+            let nb = db_re * db_re + db_im * db_im;
+            let inv = 1.0 / (na * nb);
+            let (ia, ib) = (inv * nb, inv * na);
+            // c = P conj(d) / |d|^2
+            a_re[i] = (pa_re * da_re + pa_im * da_im) * ia;
+            a_im[i] = (pa_im * da_re - pa_re * da_im) * ia;
+            b_re[i] = (pb_re * db_re + pb_im * db_im) * ib;
+            b_im[i] = (pb_im * db_re - pb_re * db_im) * ib;
+            // -Im(P conj Q) / |d|^2
+            absorption[i] =
+                (pa_re * qa_im - pa_im * qa_re) * ia + (pb_re * qb_im - pb_im * qb_re) * ib;
+        }
+    }
 
-        // Orders above the turning point use psi_n from ratios R_k(x), k >= n_osc.
-        let n_osc = (x.floor() as usize).min(n_terms);
-        self.ratio_x.clear();
-        self.ratio_x.resize(n_terms - n_osc + 1, 0.0);
-        logderiv::fill_ratios_real(x, n_osc, &mut self.ratio_x);
-
+    /// Efficiencies from the coefficients, the adaptive stop, and the public arrays.
+    ///
+    /// `Q_sca = 2/x^2 sum (2n+1)(|a_n|^2 + |b_n|^2)`, `Q_abs = 2/x^2 sum (2n+1)(Re a_n -
+    /// |a_n|^2 + Re b_n - |b_n|^2)` (exact per term, above), `Q_ext = Q_sca + Q_abs`,
+    /// which keeps full relative precision in the Rayleigh regime where `Re a_1` is a
+    /// tiny difference next to `|a_1|`; the optical theorem `Re S(0) = x^2 Q_ext / 4`
+    /// (tested) checks the two routes against each other. `Q_back = |sum (2n+1)(-1)^n
+    /// (a_n - b_n)|^2 / x^2` and `g Q_sca = 4/x^2 [sum n(n+2)/(n+1) Re(a_n a*_{n+1} +
+    /// b_n b*_{n+1}) + sum (2n+1)/(n(n+1)) Re(a_n b*_n)]` (Bohren & Huffman 4.82, 4.92).
+    #[inline(never)]
+    fn sum(&mut self, m: Complex64, x: f64, n_terms: usize, stop_from: usize) {
+        let c = &self.coef;
+        if self.weights.len() < n_terms {
+            let start = self.weights.len();
+            self.weights.extend((start + 1..=n_terms).map(|n| {
+                let nf = n as f64;
+                [
+                    (2.0 * nf + 1.0) / (nf * (nf + 1.0)),
+                    (nf - 1.0) * (nf + 1.0) / nf,
+                ]
+            }));
+        }
+        let weights = &self.weights[..n_terms];
         let series = &mut self.series;
         series.m = m;
         series.x = x;
         series.a.clear();
+        series.a.resize(n_terms, Complex64::default());
         series.b.clear();
-        series.a.reserve(n_terms);
-        series.b.reserve(n_terms);
-
-        let (sin_x, cos_x) = x.sin_cos();
-        // psi_{n-2}, psi_{n-1}, chi_{n-2}, chi_{n-1}, starting at n = 1.
-        let (mut psi_2, mut psi_1) = (cos_x, sin_x);
-        let (mut chi_2, mut chi_1) = (-sin_x, cos_x);
+        series.b.resize(n_terms, Complex64::default());
 
         let mut sum_sca = 0.0;
         let mut sum_abs = 0.0;
         let mut sum_back = Complex64::default();
         let mut sum_g = 0.0;
-        // a_{n-1}, b_{n-1} (zero before the first order) and 1/n.
         let (mut a_prev, mut b_prev) = (Complex64::default(), Complex64::default());
-        let mut inv_n_next = 1.0;
         let mut sign = -1.0;
         let mut negligible = 0;
-
-        for n in 1..=n_terms {
-            let nf = n as f64;
-            let n_x = nf * inv_x;
-            let r_mx = self.ratio_mx[n - 1];
-            let d = inv_z * (nf + 1.0) - r_mx;
-            // D/m + n/x and m D + n/x
-            let da = d * inv_m + n_x;
-            let db = d * m + n_x;
-
-            let chi = (2.0 * nf - 1.0) * inv_x * chi_1 - chi_2;
-            let (psi, pa, pb) = if n <= n_osc {
-                let psi = (2.0 * nf - 1.0) * inv_x * psi_1 - psi_2;
-                (psi, da * psi - psi_1, db * psi - psi_1)
-            } else {
-                let psi = psi_1 * self.ratio_x[n - 1 - n_osc];
-                let r_x = self.ratio_x[n - n_osc];
-                let pa = (contrast * (nf + 1.0) - r_mx * inv_m + r_x) * psi;
-                let pb = (r_x - m * r_mx) * psi;
-                (psi, pa, pb)
-            };
-            let qa = da * chi - chi_1;
-            let qb = db * chi - chi_1;
-            let [(an, abs_a), (bn, abs_b)] = coefficients(pa, qa, pb, qb);
-
-            // 1/n and 1/(n+1) give both weights of the asymmetry sum with one division:
-            // (2n+1)/(n(n+1)) = 1/n + 1/(n+1) and (n-1)(n+1)/n = n - 1/n.
-            let inv_n = inv_n_next;
-            inv_n_next = 1.0 / (nf + 1.0);
-            let two_n1 = 2.0 * nf + 1.0;
+        let mut used = n_terms;
+        for i in 0..n_terms {
+            let an = Complex64::new(c.a_re[i], c.a_im[i]);
+            let bn = Complex64::new(c.b_re[i], c.b_im[i]);
+            let two_n1 = (2 * i + 3) as f64;
+            let [w_ab, w_prev] = weights[i];
             sum_sca += two_n1 * (an.norm_sqr() + bn.norm_sqr());
-            sum_abs += two_n1 * (abs_a + abs_b);
+            sum_abs += two_n1 * c.absorption[i];
             sum_back += (an - bn) * (two_n1 * sign);
-            sum_g += (inv_n + inv_n_next) * (an * bn.conj()).re
-                + (nf - inv_n) * (a_prev * an.conj() + b_prev * bn.conj()).re;
+            sum_g +=
+                w_ab * (an * bn.conj()).re + w_prev * (a_prev * an.conj() + b_prev * bn.conj()).re;
             a_prev = an;
             b_prev = bn;
             sign = -sign;
-
-            series.a.push(an);
-            series.b.push(bn);
-            psi_2 = psi_1;
-            psi_1 = psi;
-            chi_2 = chi_1;
-            chi_1 = chi;
+            series.a[i] = an;
+            series.b[i] = bn;
 
             // Adaptive stop: two consecutive negligible terms past Wiscombe's N.
-            if n >= stop_from {
-                let size = two_n1 * (an.norm() + bn.norm());
+            if i + 1 >= stop_from {
+                let size = two_n1 * (an.l1_norm() + bn.l1_norm());
                 if size < CONVERGED_REL * sum_sca {
                     negligible += 1;
                     if negligible == 2 {
+                        used = i + 1;
                         break;
                     }
                 } else {
@@ -324,8 +449,10 @@ impl MieSolver {
                 }
             }
         }
+        series.a.truncate(used);
+        series.b.truncate(used);
 
-        let inv_x2 = inv_x * inv_x;
+        let inv_x2 = 1.0 / (x * x);
         let qsca = 2.0 * inv_x2 * sum_sca;
         let qabs = 2.0 * inv_x2 * sum_abs;
         series.efficiencies = Efficiencies {
@@ -340,36 +467,6 @@ impl MieSolver {
             },
         };
     }
-}
-
-/// `a = P_a / (P_a - i Q_a)`, `b = P_b / (P_b - i Q_b)` and their absorption parts
-/// `Re(c) - |c|^2 = -Im(P conj(Q)) / |P - i Q|^2`.
-///
-/// Both reciprocals come from one division, `1/(|d_a|^2 |d_b|^2)`. The product stays
-/// far inside the double range over the accepted domain (at most about 1e160, for
-/// `x = 1e-9` and `Re m -> 0`); if it ever left it, the separate divisions are used.
-#[inline(always)]
-fn coefficients(
-    pa: Complex64,
-    qa: Complex64,
-    pb: Complex64,
-    qb: Complex64,
-) -> [(Complex64, f64); 2] {
-    // P - i Q = (P.re + Q.im) + i (P.im - Q.re)
-    let da = Complex64::new(pa.re + qa.im, pa.im - qa.re);
-    let db = Complex64::new(pb.re + qb.im, pb.im - qb.re);
-    let (na, nb) = (da.norm_sqr(), db.norm_sqr());
-    let product = na * nb;
-    let (inv_a, inv_b) = if product.is_normal() {
-        let inv = 1.0 / product;
-        (inv * nb, inv * na)
-    } else {
-        (1.0 / na, 1.0 / nb)
-    };
-    let one = |p: Complex64, q: Complex64, d: Complex64, inv: f64| {
-        (p * d.conj() * inv, -(p * q.conj()).im * inv)
-    };
-    [one(pa, qa, da, inv_a), one(pb, qb, db, inv_b)]
 }
 
 /// Evaluate one sphere with the exact default method.

@@ -31,7 +31,8 @@ pub fn max_terms(x: f64) -> usize {
 }
 
 /// Relative size below which a term counts as negligible for the adaptive stop:
-/// `(2n+1)(|a_n| + |b_n|) < CONVERGED_REL * sum (2k+1)(|a_k|^2 + |b_k|^2)`, the right
+/// `(2n+1)(|a_n|_1 + |b_n|_1) < CONVERGED_REL * sum (2k+1)(|a_k|^2 + |b_k|^2)` (with
+/// `|c|_1 = |Re c| + |Im c| >= |c|`, cheaper than the modulus), the right
 /// side being `x^2 Q_sca / 2`, which bounds the term's share of `Q_ext`, `Q_sca` and
 /// (with `g` bounded by 1) of `g Q_sca`.
 pub const CONVERGED_REL: f64 = 1e-17;
