@@ -298,7 +298,7 @@ impl MieSolver {
             if n + 1 < n_terms + 2 {
                 chi[n + 1] = chi_n1;
             }
-            if n + 1 <= n_osc {
+            if n < n_osc {
                 let psi_n = k0 * psi_1 - psi_2;
                 let psi_n1 = c * psi_1 - k1 * psi_2;
                 psi[n] = psi_n;
@@ -419,11 +419,10 @@ impl MieSolver {
         let mut sign = -1.0;
         let mut negligible = 0;
         let mut used = n_terms;
-        for i in 0..n_terms {
+        for (i, &[w_ab, w_prev]) in weights.iter().enumerate() {
             let an = Complex64::new(c.a_re[i], c.a_im[i]);
             let bn = Complex64::new(c.b_re[i], c.b_im[i]);
             let two_n1 = (2 * i + 3) as f64;
-            let [w_ab, w_prev] = weights[i];
             sum_sca += two_n1 * (an.norm_sqr() + bn.norm_sqr());
             sum_abs += two_n1 * c.absorption[i];
             sum_back += (an - bn) * (two_n1 * sign);
