@@ -91,7 +91,7 @@ impl MieSeries {
         let mut forward = Complex64::default();
         let mut backward = Complex64::default();
         let mut sign = 1.0;
-        for (i, (a, b)) in self.a.iter().zip(&self.b).enumerate() {
+        for (i, (a, b)) in self.coefficients().enumerate() {
             let half = i as f64 + 1.5; // (2n+1)/2
             forward += (a + b) * half;
             backward += (a - b) * (half * sign);
@@ -109,7 +109,7 @@ impl MieSeries {
         let mut s1i = vec![0.0; k];
         let mut s2r = vec![0.0; k];
         let mut s2i = vec![0.0; k];
-        for (i, (an, bn)) in self.a.iter().zip(&self.b).enumerate() {
+        for (i, (an, bn)) in self.coefficients().enumerate() {
             let n = (i + 1) as f64;
             let c = (2.0 * n + 1.0) / (n * (n + 1.0));
             let (ar, ai, br, bi) = (c * an.re, c * an.im, c * bn.re, c * bn.im);

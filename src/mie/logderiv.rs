@@ -99,9 +99,11 @@ pub fn continued_fraction_limited(
 ///
 /// Steps:
 /// 1. Start order. The continued fraction at `N + 1` (`N = out.len()`) converges in a
-///    few dozen partial denominators when `N > |z|` or `Im z` is large; otherwise it
-///    needs about `|z| - N` of them and it is cheaper to start at `ceil(|z|) + 16`,
-///    above the turning point, and recur down to `N`.
+///    few dozen partial denominators when `N > |z|` or `Im z` is large, and is tried
+///    first then; otherwise it would need about `|z| - N` of them, and it is cheaper to
+///    start at `|z| + 4 |z|^(1/3) + 16`, past the turning region where the fraction
+///    converges in a few dozen terms, and recur down: a recurrence step costs half a
+///    fraction step.
 /// 2. Downward recurrence `psi_{n-1} = (2n+1)/z psi_n - psi_{n+1}` in its linear form
 ///    (Miller's algorithm): the serial chain is one complex multiply-add per order, with
 ///    a rescaling whenever the values leave `[1e-100, 1e100]`. This is the recurrence
@@ -112,10 +114,17 @@ pub fn fill_ratios(z: Complex64, out: &mut [Complex64]) {
     if n_max == 0 {
         return;
     }
-    let (n_top, f_top) = match continued_fraction_limited(n_max + 1, z, CF_QUICK_LIMIT) {
+    let size = z.norm();
+    let quick = (n_max + 1) as f64 >= size || z.im.abs() >= 0.2 * size;
+    let start = if quick {
+        continued_fraction_limited(n_max + 1, z, CF_QUICK_LIMIT)
+    } else {
+        None
+    };
+    let (n_top, f_top) = match start {
         Some((f, _)) => (n_max + 1, f),
         None => {
-            let n_top = (n_max + 1).max(z.norm().ceil() as usize + 16);
+            let n_top = (n_max + 1).max((size + 4.0 * size.cbrt()).ceil() as usize + 16);
             (n_top, continued_fraction(n_top, z).0)
         }
     };

@@ -72,8 +72,13 @@ pub struct Efficiencies {
 pub struct MieSeries {
     pub(crate) m: Complex64,
     pub(crate) x: f64,
-    pub(crate) a: Vec<Complex64>,
-    pub(crate) b: Vec<Complex64>,
+    /// Number of terms summed; the arrays below may be longer (reused buffers).
+    pub(crate) n: usize,
+    /// `a_n`, `b_n` for `n = 1..`, as structure of arrays (index 0 holds `n = 1`).
+    pub(crate) a_re: Vec<f64>,
+    pub(crate) a_im: Vec<f64>,
+    pub(crate) b_re: Vec<f64>,
+    pub(crate) b_im: Vec<f64>,
     pub(crate) efficiencies: Efficiencies,
 }
 
@@ -88,15 +93,34 @@ impl MieSeries {
     }
     /// Number of terms summed.
     pub fn n_terms(&self) -> usize {
-        self.a.len()
+        self.n
     }
-    /// Electric multipole coefficients `a_1..a_N` (index 0 holds `a_1`).
-    pub fn a(&self) -> &[Complex64] {
-        &self.a
+    /// Electric multipole coefficient `a_n`, `n = 1..=n_terms()`.
+    pub fn a(&self, n: usize) -> Complex64 {
+        assert!(
+            (1..=self.n).contains(&n),
+            "order {n} outside 1..={}",
+            self.n
+        );
+        Complex64::new(self.a_re[n - 1], self.a_im[n - 1])
     }
-    /// Magnetic multipole coefficients `b_1..b_N` (index 0 holds `b_1`).
-    pub fn b(&self) -> &[Complex64] {
-        &self.b
+    /// Magnetic multipole coefficient `b_n`, `n = 1..=n_terms()`.
+    pub fn b(&self, n: usize) -> Complex64 {
+        assert!(
+            (1..=self.n).contains(&n),
+            "order {n} outside 1..={}",
+            self.n
+        );
+        Complex64::new(self.b_re[n - 1], self.b_im[n - 1])
+    }
+    /// `(a_n, b_n)` for `n = 1..=n_terms()`.
+    pub fn coefficients(&self) -> impl Iterator<Item = (Complex64, Complex64)> + '_ {
+        (0..self.n).map(|i| {
+            (
+                Complex64::new(self.a_re[i], self.a_im[i]),
+                Complex64::new(self.b_re[i], self.b_im[i]),
+            )
+        })
     }
     /// `Q_ext, Q_sca, Q_abs, Q_back, g`.
     pub fn efficiencies(&self) -> Efficiencies {
@@ -183,24 +207,12 @@ pub struct MieSolver {
 /// Structure-of-arrays output of the coefficient pass (vectorisable layout).
 #[derive(Debug, Default, Clone)]
 struct Coefficients {
-    a_re: Vec<f64>,
-    a_im: Vec<f64>,
-    b_re: Vec<f64>,
-    b_im: Vec<f64>,
     absorption: Vec<f64>,
 }
 
 impl Coefficients {
     fn resize(&mut self, n: usize) {
-        for v in [
-            &mut self.a_re,
-            &mut self.a_im,
-            &mut self.b_re,
-            &mut self.b_im,
-            &mut self.absorption,
-        ] {
-            ensure_len(v, n);
-        }
+        ensure_len(&mut self.absorption, n);
     }
 }
 
@@ -344,13 +356,21 @@ impl MieSolver {
         let inv_m = logderiv::recip(m);
         let contrast = (1.0 - m) * (1.0 + m) * inv_m * inv_m * inv_x;
         self.coef.resize(n_terms);
-        let c = &mut self.coef;
+        let series = &mut self.series;
+        for v in [
+            &mut series.a_re,
+            &mut series.a_im,
+            &mut series.b_re,
+            &mut series.b_im,
+        ] {
+            ensure_len(v, n_terms);
+        }
         let rm = &self.ratio_mx[..n_terms];
         let psi = &self.psi[..n_terms + 2];
         let chi = &self.chi[..n_terms + 2];
-        let (a_re, a_im) = (&mut c.a_re[..n_terms], &mut c.a_im[..n_terms]);
-        let (b_re, b_im) = (&mut c.b_re[..n_terms], &mut c.b_im[..n_terms]);
-        let absorption = &mut c.absorption[..n_terms];
+        let (a_re, a_im) = (&mut series.a_re[..n_terms], &mut series.a_im[..n_terms]);
+        let (b_re, b_im) = (&mut series.b_re[..n_terms], &mut series.b_im[..n_terms]);
+        let absorption = &mut self.coef.absorption[..n_terms];
         for i in 0..n_terms {
             let n1 = (i + 2) as f64; // n + 1
             let r = rm[i];
@@ -391,7 +411,6 @@ impl MieSolver {
     /// b_n b*_{n+1}) + sum (2n+1)/(n(n+1)) Re(a_n b*_n)]` (Bohren & Huffman 4.82, 4.92).
     #[inline(never)]
     fn sum(&mut self, m: Complex64, x: f64, n_terms: usize, stop_from: usize) {
-        let c = &self.coef;
         if self.weights.len() < n_terms {
             let start = self.weights.len();
             self.weights.extend((start + 1..=n_terms).map(|n| {
@@ -403,13 +422,12 @@ impl MieSolver {
             }));
         }
         let weights = &self.weights[..n_terms];
+        let absorption = &self.coef.absorption[..n_terms];
         let series = &mut self.series;
         series.m = m;
         series.x = x;
-        series.a.clear();
-        series.a.resize(n_terms, Complex64::default());
-        series.b.clear();
-        series.b.resize(n_terms, Complex64::default());
+        let (a_re, a_im) = (&series.a_re[..n_terms], &series.a_im[..n_terms]);
+        let (b_re, b_im) = (&series.b_re[..n_terms], &series.b_im[..n_terms]);
 
         let mut sum_sca = 0.0;
         let mut sum_abs = 0.0;
@@ -420,19 +438,17 @@ impl MieSolver {
         let mut negligible = 0;
         let mut used = n_terms;
         for (i, &[w_ab, w_prev]) in weights.iter().enumerate() {
-            let an = Complex64::new(c.a_re[i], c.a_im[i]);
-            let bn = Complex64::new(c.b_re[i], c.b_im[i]);
+            let an = Complex64::new(a_re[i], a_im[i]);
+            let bn = Complex64::new(b_re[i], b_im[i]);
             let two_n1 = (2 * i + 3) as f64;
             sum_sca += two_n1 * (an.norm_sqr() + bn.norm_sqr());
-            sum_abs += two_n1 * c.absorption[i];
+            sum_abs += two_n1 * absorption[i];
             sum_back += (an - bn) * (two_n1 * sign);
             sum_g +=
                 w_ab * (an * bn.conj()).re + w_prev * (a_prev * an.conj() + b_prev * bn.conj()).re;
             a_prev = an;
             b_prev = bn;
             sign = -sign;
-            series.a[i] = an;
-            series.b[i] = bn;
 
             // Adaptive stop: two consecutive negligible terms past Wiscombe's N.
             if i + 1 >= stop_from {
@@ -448,8 +464,7 @@ impl MieSolver {
                 }
             }
         }
-        series.a.truncate(used);
-        series.b.truncate(used);
+        series.n = used;
 
         let inv_x2 = 1.0 / (x * x);
         let qsca = 2.0 * inv_x2 * sum_sca;
