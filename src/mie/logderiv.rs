@@ -23,7 +23,7 @@ use num_complex::Complex64;
 /// relative accuracy (below the double-precision epsilon, so the start is exact).
 const CF_EPS: f64 = 1e-17;
 /// Rescale the continued-fraction recurrence when values exceed this magnitude.
-const CF_BIG: f64 = 1e50;
+const CF_BIG: f64 = 1e30;
 /// Hard limit on partial denominators; far more than any accepted `|z|` needs.
 const CF_MAX_TERMS: usize = 100_000_000;
 /// Partial denominators tried at the highest needed order before falling back to a
@@ -68,21 +68,29 @@ pub fn continued_fraction_limited(
     // Converged when |A_k|^2 |B_{k-1}|^2 > threshold = |det|^2 / CF_EPS^2.
     let mut threshold = 1.0 / (CF_EPS * CF_EPS);
     let mut hits = 0;
-    for k in 1..=limit {
-        let bk = inv_z * (2 * (n + k) + 1) as f64;
-        let a_next = bk * a - a_prev;
-        let b_next = bk * b - b_prev;
-        (a_prev, a, b_prev, b) = (a, a_next, b, b_next);
-        if a.norm_sqr() * b_prev.norm_sqr() > threshold {
-            // Two in a row, so a near-zero B in the oscillatory region cannot fake it.
+    // Two partial denominators per pass; the convergence and size tests run once per
+    // pass (they cost as much as a step).
+    let mut k = 1;
+    while k < limit.max(2) {
+        for kk in [k, k + 1] {
+            let bk = inv_z * (2 * (n + kk) + 1) as f64;
+            let a_next = bk * a - a_prev;
+            let b_next = bk * b - b_prev;
+            (a_prev, a, b_prev, b) = (a, a_next, b, b_next);
+        }
+        k += 2;
+        let (na, nb) = (a.norm_sqr(), b.norm_sqr());
+        if na * b_prev.norm_sqr() > threshold {
+            // Two passes in a row, so a near-zero B in the oscillatory region cannot
+            // fake convergence.
             hits += 1;
             if hits == 2 {
-                return Some((div(a, b), k));
+                return Some((div(a, b), k - 1));
             }
         } else {
             hits = 0;
         }
-        let size = a.norm_sqr().max(b.norm_sqr());
+        let size = na.max(nb);
         if size > CF_BIG * CF_BIG {
             let s = 1.0 / size.sqrt();
             a *= s;
