@@ -120,6 +120,40 @@ fn rayleigh_limit() {
     }
 }
 
+/// The bottom of the accepted range: at x = 1e-8 the Rayleigh expressions are exact to
+/// relative O(x^2) = 1e-16, so the full series must match them to rounding (1e-13
+/// allows for the ~1e2 ulp of a handful of operations on quantities of size x^-n).
+/// This is why no separate small-particle series is needed (ARCHITECTURE.md).
+#[test]
+fn rayleigh_limit_is_exact_at_the_bottom_of_the_range() {
+    for x in [1e-8, 1e-9] {
+        for m in [
+            c(1.5, 0.0),
+            c(1.5, 0.1),
+            c(3.0, 4.0),
+            c(0.2, 2.0),
+            c(10.0, 10.0),
+        ] {
+            let k = (m * m - 1.0) / (m * m + 2.0);
+            let q = mie(m, x).unwrap().efficiencies();
+            let qsca = 8.0 / 3.0 * x.powi(4) * k.norm_sqr();
+            assert!(
+                (q.qsca / qsca - 1.0).abs() < 1e-13,
+                "m={m} x={x}: Q_sca {} vs {qsca}",
+                q.qsca
+            );
+            if m.im > 0.0 {
+                let qabs = 4.0 * x * k.im;
+                assert!(
+                    (q.qabs / qabs - 1.0).abs() < 1e-13,
+                    "m={m} x={x}: Q_abs {} vs {qabs}",
+                    q.qabs
+                );
+            }
+        }
+    }
+}
+
 /// Convergence in the number of terms: 40 terms beyond the adaptive default change
 /// Q_ext, Q_sca and g by less than 1e-14 relative (the default stops when terms are
 /// below 1e-17 of the sum; the longer sum also starts the real D_n(x) recurrence at a

@@ -61,10 +61,50 @@ pub fn continued_fraction_limited(
     z: Complex64,
     limit: usize,
 ) -> Option<(Complex64, usize)> {
-    let inv_z = recip(z);
-    let one = Complex64::new(1.0, 0.0);
-    let (mut a_prev, mut a) = (one, inv_z * (2 * n + 1) as f64);
-    let (mut b_prev, mut b) = (Complex64::new(0.0, 0.0), one);
+    wallis(n, recip(z), limit)
+}
+
+/// The arithmetic the continued fraction needs, so one implementation serves complex
+/// `z = m x` and real `x` (where real arithmetic halves the cost).
+trait CfNumber:
+    Copy
+    + std::ops::Mul<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<f64, Output = Self>
+{
+    const ZERO: Self;
+    const ONE: Self;
+    fn norm_sqr(self) -> f64;
+    fn div(a: Self, b: Self) -> Self;
+}
+
+impl CfNumber for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    fn norm_sqr(self) -> f64 {
+        self * self
+    }
+    fn div(a: Self, b: Self) -> Self {
+        a / b
+    }
+}
+
+impl CfNumber for Complex64 {
+    const ZERO: Self = Complex64::new(0.0, 0.0);
+    const ONE: Self = Complex64::new(1.0, 0.0);
+    fn norm_sqr(self) -> f64 {
+        Complex64::norm_sqr(&self)
+    }
+    fn div(a: Self, b: Self) -> Self {
+        div(a, b)
+    }
+}
+
+/// `psi_{n-1}/psi_n` by the Wallis recurrences (see [`continued_fraction_limited`]),
+/// given `1/z`.
+fn wallis<T: CfNumber>(n: usize, inv_z: T, limit: usize) -> Option<(T, usize)> {
+    let (mut a_prev, mut a) = (T::ONE, inv_z * (2 * n + 1) as f64);
+    let (mut b_prev, mut b) = (T::ZERO, T::ONE);
     // Converged when |A_k|^2 |B_{k-1}|^2 > threshold = |det|^2 / CF_EPS^2.
     let mut threshold = 1.0 / (CF_EPS * CF_EPS);
     let mut hits = 0;
@@ -85,7 +125,7 @@ pub fn continued_fraction_limited(
             // fake convergence.
             hits += 1;
             if hits == 2 {
-                return Some((div(a, b), k - 1));
+                return Some((T::div(a, b), k - 1));
             }
         } else {
             hits = 0;
@@ -93,10 +133,10 @@ pub fn continued_fraction_limited(
         let size = na.max(nb);
         if size > CF_BIG * CF_BIG {
             let s = 1.0 / size.sqrt();
-            a *= s;
-            a_prev *= s;
-            b *= s;
-            b_prev *= s;
+            a = a * s;
+            a_prev = a_prev * s;
+            b = b * s;
+            b_prev = b_prev * s;
             threshold *= s * s * s * s;
         }
     }
@@ -122,7 +162,7 @@ pub fn fill_ratios(z: Complex64, out: &mut [Complex64]) {
     if n_max == 0 {
         return;
     }
-    let size = z.norm();
+    let size = z.norm_sqr().sqrt();
     let quick = (n_max + 1) as f64 >= size || z.im.abs() >= 0.2 * size;
     let start = if quick {
         continued_fraction_limited(n_max + 1, z, CF_QUICK_LIMIT)
@@ -196,9 +236,9 @@ pub fn fill_ratios_real(x: f64, k_lo: usize, out: &mut [f64]) {
     }
     let k_hi = k_lo + len - 1;
     // R_{k_hi} = psi_{k_hi+1} / psi_{k_hi} = 1 / (psi_{k_hi} / psi_{k_hi+1}).
-    let (f, _) = continued_fraction(k_hi + 1, Complex64::new(x, 0.0));
     let inv_x = 1.0 / x;
-    let mut r = 1.0 / f.re;
+    let (f, _) = wallis(k_hi + 1, inv_x, CF_MAX_TERMS).expect("continued fraction converges");
+    let mut r = 1.0 / f;
     out[len - 1] = r;
     for i in (0..len - 1).rev() {
         // R_{k-1} = 1 / ((2k+1)/x - R_k) with k = k_lo + i + 1.

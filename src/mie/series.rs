@@ -167,7 +167,7 @@ pub fn validate(m: Complex64, x: f64) -> Result<(), MieError> {
             max: M_MAX,
         });
     }
-    if m.norm() < M_MIN {
+    if m.norm_sqr() < M_MIN * M_MIN {
         return Err(MieError::OutOfRange {
             field: "|m|",
             value: m.norm(),

@@ -660,12 +660,15 @@ def build_cases():
         for x in (0.5, 5, 50, 500):
             add("strong_m%s_x%s" % (m_name(mre, mim), fmt_num(x)),
                 "strong absorption grid", "strong_absorption", mre, mim, x)
-    # Larger x: Q's, g, Q_back and S at 0 and 180 degrees only.
+    # Larger x: Q's, g, Q_back and S at 0 and 180 degrees only.  The
+    # x = 1e6 cases (the top of the toolkit's stated range) are computed a
+    # second time with more working digits (see PRECISION_RECHECK).
     for mre, mim in ((1.5, 0.01), (1.33, 0.0)):
-        for x in (3e4, 1e5):
+        for x in (3e4, 1e5, 1e6):
             add("large_m%s_x%s" % (m_name(mre, mim), fmt_num(x)),
-                "large size parameter", "large", mre, mim, x,
-                s_angles="edges")
+                "large size parameter" if x < 1e6 else
+                "large size parameter, top of the stated range x <= 1e6",
+                "large", mre, mim, x, s_angles="edges")
     return cases
 
 
