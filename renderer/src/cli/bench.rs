@@ -46,8 +46,14 @@ pub struct Workload {
     pub seconds: f64,
 }
 
-/// Run the Mie suite; `min_time` per repeat.
-pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<Workload> {
+/// Run the Mie suite; `min_time` per repeat. `done` is called as each workload
+/// finishes (so long runs show progress).
+pub fn mie_suite(
+    min_time: Duration,
+    repeats: usize,
+    only: Option<&str>,
+    done: &mut dyn FnMut(&Workload),
+) -> Vec<Workload> {
     let wanted = |name: &str| only.is_none_or(|o| name.contains(o));
     let m = Complex64::new(1.5, 0.01);
     let mut solver = MieSolver::new();
@@ -68,7 +74,7 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
                     .efficiencies(),
             );
         });
-        out.push(Workload {
+        push(&mut out, done, Workload {
             name,
             what,
             seconds,
@@ -83,7 +89,7 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
             series.amplitudes_into(black_box(&mu), &mut amps);
             black_box(&amps);
         });
-        out.push(Workload {
+        push(&mut out, done, Workload {
             name: "s_1000_x1e3",
             what: "S1, S2 at 1000 angles, x = 1000 (incl. a_n, b_n)",
             seconds,
@@ -99,7 +105,7 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
                 black_box(solver.solve(m, x).unwrap().efficiencies());
             }
         });
-        out.push(Workload {
+        push(&mut out, done, Workload {
             name: "spheres_10k",
             what: "10,000 spheres, x in [1, 100], one thread",
             seconds,
@@ -118,12 +124,17 @@ pub fn mie_suite(min_time: Duration, repeats: usize, only: Option<&str>) -> Vec<
             .sum();
         black_box(sum);
     });
-    out.push(Workload {
+    push(&mut out, done, Workload {
         name: "spheres_10k_parallel",
         what: "10,000 spheres, x in [1, 100], rayon (all cores)",
         seconds,
     });
     out
+}
+
+fn push(out: &mut Vec<Workload>, done: &mut dyn FnMut(&Workload), w: Workload) {
+    done(&w);
+    out.push(w);
 }
 
 pub fn run(args: BenchArgs) -> CliResult {
@@ -133,7 +144,16 @@ pub fn run(args: BenchArgs) -> CliResult {
         (Duration::from_millis(200), 7)
     };
     let Suite::Mie = args.suite;
-    let results = mie_suite(min_time, repeats, args.only.as_deref());
+    let json = args.json;
+    if !json {
+        println!("{:<22} {:>14}  what", "workload", "time/call");
+    }
+    let mut print = |w: &Workload| {
+        if !json {
+            println!("{:<22} {:>14}  {}", w.name, format_seconds(w.seconds), w.what);
+        }
+    };
+    let results = mie_suite(min_time, repeats, args.only.as_deref(), &mut print);
     if args.json {
         let workloads: serde_json::Map<String, serde_json::Value> = results
             .iter()

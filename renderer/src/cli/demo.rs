@@ -74,14 +74,9 @@ pub fn run(args: DemoArgs) -> CliResult {
         (Duration::from_millis(200), 5)
     };
     println!("2. Speed (m = 1.5 + 0.01i; see BENCHMARKS.md for the peers):");
-    for w in mie_suite(min_time, repeats, None) {
-        println!(
-            "   {:<22} {:>12}  {}",
-            w.name,
-            format_seconds(w.seconds),
-            w.what
-        );
-    }
+    mie_suite(min_time, repeats, None, &mut |w| {
+        println!("   {:<22} {:>12}  {}", w.name, format_seconds(w.seconds), w.what);
+    });
     println!();
 
     // 3. Charts.
