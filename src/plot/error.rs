@@ -29,6 +29,12 @@ pub enum PlotError {
     /// cannot be shown on its axis, a zero-sized figure, or an invalid file
     /// stem. The message names the offending parameter and value.
     InvalidChart(String),
+    /// The output file exists and was not written by microscatter (it carries no
+    /// generator mark), so it is left alone rather than overwritten.
+    WouldOverwrite {
+        /// The existing file.
+        path: PathBuf,
+    },
 }
 
 impl fmt::Display for PlotError {
@@ -41,6 +47,12 @@ impl fmt::Display for PlotError {
             PlotError::Font(msg) => write!(f, "font error: {msg}"),
             PlotError::Render(msg) => write!(f, "rendering failed: {msg}"),
             PlotError::InvalidChart(msg) => write!(f, "invalid chart: {msg}"),
+            PlotError::WouldOverwrite { path } => write!(
+                f,
+                "refusing to overwrite {}: it exists and was not written by microscatter \
+                 (move it away or write the charts to another directory)",
+                path.display()
+            ),
         }
     }
 }

@@ -186,6 +186,25 @@ fn unwritable_file_is_an_error_naming_the_file() {
 }
 
 #[test]
+fn charts_overwrite_their_own_files_but_not_the_users() {
+    let dir = TempDir::new("overwrite");
+    // Our own output is replaced on a second save.
+    loglog_chart().save(dir.path(), "own").unwrap();
+    loglog_chart().save(dir.path(), "own").unwrap();
+    // A file the user wrote is left alone, and neither file is written.
+    let user_file = dir.path().join("mine.svg");
+    std::fs::write(&user_file, "<svg>my drawing</svg>").unwrap();
+    let err = loglog_chart().save(dir.path(), "mine").unwrap_err();
+    assert!(matches!(err, PlotError::WouldOverwrite { .. }), "{err}");
+    assert!(err.to_string().contains("mine.svg"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(&user_file).unwrap(),
+        "<svg>my drawing</svg>"
+    );
+    assert!(!dir.path().join("mine.png").exists());
+}
+
+#[test]
 fn invalid_descriptions_are_rejected_with_a_message() {
     let err = Chart::new("bad")
         .x_scale(Scale::Log10)

@@ -74,11 +74,15 @@ pub fn mie_suite(
                     .efficiencies(),
             );
         });
-        push(&mut out, done, Workload {
-            name,
-            what,
-            seconds,
-        });
+        push(
+            &mut out,
+            done,
+            Workload {
+                name,
+                what,
+                seconds,
+            },
+        );
     }
 
     let mu: Vec<f64> = (0..1000).map(|i| -1.0 + 2.0 * i as f64 / 999.0).collect();
@@ -89,11 +93,15 @@ pub fn mie_suite(
             series.amplitudes_into(black_box(&mu), &mut amps);
             black_box(&amps);
         });
-        push(&mut out, done, Workload {
-            name: "s_1000_x1e3",
-            what: "S1, S2 at 1000 angles, x = 1000 (incl. a_n, b_n)",
-            seconds,
-        });
+        push(
+            &mut out,
+            done,
+            Workload {
+                name: "s_1000_x1e3",
+                what: "S1, S2 at 1000 angles, x = 1000 (incl. a_n, b_n)",
+                seconds,
+            },
+        );
     }
 
     let xs: Vec<f64> = (0..10_000)
@@ -105,11 +113,15 @@ pub fn mie_suite(
                 black_box(solver.solve(m, x).unwrap().efficiencies());
             }
         });
-        push(&mut out, done, Workload {
-            name: "spheres_10k",
-            what: "10,000 spheres, x in [1, 100], one thread",
-            seconds,
-        });
+        push(
+            &mut out,
+            done,
+            Workload {
+                name: "spheres_10k",
+                what: "10,000 spheres, x in [1, 100], one thread",
+                seconds,
+            },
+        );
     }
     if !wanted("spheres_10k_parallel") {
         return out;
@@ -124,11 +136,15 @@ pub fn mie_suite(
             .sum();
         black_box(sum);
     });
-    push(&mut out, done, Workload {
-        name: "spheres_10k_parallel",
-        what: "10,000 spheres, x in [1, 100], rayon (all cores)",
-        seconds,
-    });
+    push(
+        &mut out,
+        done,
+        Workload {
+            name: "spheres_10k_parallel",
+            what: "10,000 spheres, x in [1, 100], rayon (all cores)",
+            seconds,
+        },
+    );
     out
 }
 
@@ -150,7 +166,12 @@ pub fn run(args: BenchArgs) -> CliResult {
     }
     let mut print = |w: &Workload| {
         if !json {
-            println!("{:<22} {:>14}  {}", w.name, format_seconds(w.seconds), w.what);
+            println!(
+                "{:<22} {:>14}  {}",
+                w.name,
+                format_seconds(w.seconds),
+                w.what
+            );
         }
     };
     let results = mie_suite(min_time, repeats, args.only.as_deref(), &mut print);

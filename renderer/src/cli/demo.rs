@@ -75,7 +75,12 @@ pub fn run(args: DemoArgs) -> CliResult {
     };
     println!("2. Speed (m = 1.5 + 0.01i; see BENCHMARKS.md for the peers):");
     mie_suite(min_time, repeats, None, &mut |w| {
-        println!("   {:<22} {:>12}  {}", w.name, format_seconds(w.seconds), w.what);
+        println!(
+            "   {:<22} {:>12}  {}",
+            w.name,
+            format_seconds(w.seconds),
+            w.what
+        );
     });
     println!();
 
