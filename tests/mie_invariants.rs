@@ -110,7 +110,14 @@ fn rayleigh_limit() {
                 q.qabs
             );
         }
-        assert!(q.g.abs() < 1e-6, "m={m}: g = {}", q.g);
+        // g grows as x^2 (quadrupole-dipole interference): g/x^2 at x = 1e-4 and at
+        // x = 1e-3 agree to the next order, O(|m x|^2) <= 2.5e-5 here.
+        let g3 = mie(m, 1e-3).unwrap().efficiencies().g;
+        assert!(
+            ((q.g / (x * x)) / (g3 / 1e-6) - 1.0).abs() < 1e-4,
+            "m={m}: g = {}, {g3}",
+            q.g
+        );
         // Dipole backscatter equals 3/2 of Q_sca for a Rayleigh sphere.
         assert!(
             (q.qback / (1.5 * qsca) - 1.0).abs() < 1e-6,
@@ -151,6 +158,121 @@ fn rayleigh_limit_is_exact_at_the_bottom_of_the_range() {
                 );
             }
         }
+    }
+}
+
+/// Mueller elements of a sphere (Bohren & Huffman eqs. 3.16, 4.77): S11^2 = S12^2 +
+/// S33^2 + S34^2 at every angle (a pure, non-depolarising scatterer), S12 = S34 = 0
+/// exactly forward and backward (S1 = +-S2 there), and p = S11 / (pi x^2 Q_sca).
+/// The identity holds to rounding of products of |S|^2, so 1e-12 relative to S11^2.
+#[test]
+fn mueller_elements_are_consistent() {
+    for (m, x) in [
+        (c(1.5, 0.0), 5.0),
+        (c(1.33, 0.01), 40.0),
+        (c(2.0, 1.0), 0.7),
+        (c(0.8, 0.0), 300.0),
+    ] {
+        let sphere = mie(m, x).unwrap();
+        let qsca = sphere.efficiencies().qsca;
+        for deg in [0.0, 10.0, 45.0, 90.0, 133.0, 179.0, 180.0] {
+            let mu: f64 = if deg == 180.0 {
+                -1.0
+            } else {
+                f64::to_radians(deg).cos()
+            };
+            let mm = sphere.mueller(mu);
+            let lhs = mm.s11 * mm.s11;
+            let rhs = mm.s12 * mm.s12 + mm.s33 * mm.s33 + mm.s34 * mm.s34;
+            assert!(
+                (lhs - rhs).abs() <= 1e-12 * lhs,
+                "m={m} x={x} {deg}: {mm:?}"
+            );
+            assert!(mm.s11 > 0.0 && mm.s12.abs() <= mm.s11 * (1.0 + 1e-15));
+            let p = sphere.phase_function(mu);
+            let want = mm.s11 / (std::f64::consts::PI * x * x * qsca);
+            assert!(
+                (p - want).abs() <= 1e-14 * want,
+                "m={m} x={x} {deg}: p {p} vs {want}"
+            );
+            if deg == 0.0 || deg == 180.0 {
+                assert_eq!(mm.s12, 0.0, "m={m} x={x} {deg}");
+                assert!(mm.s34.abs() <= 1e-15 * mm.s11, "m={m} x={x} {deg}");
+            }
+        }
+    }
+}
+
+/// The corners of the accepted domain (x from 1e-9 to 1e7 is covered by the sweep up to
+/// 1e6; here |m| = 1e-3, Re m and Im m = 1e3, and x = 1e-9 with extreme indices): the
+/// squared denominators of the series stay in range, results are finite and physical.
+#[test]
+fn corners_of_the_accepted_domain_are_finite() {
+    let corners = [
+        (c(1e-3, 0.0), 1e-9),
+        (c(1e-3, 0.0), 50.0),
+        (c(0.00071, 0.00071), 1e-9),
+        (c(1e3, 0.0), 1e-9),
+        (c(1e3, 1e3), 1e-9),
+        (c(1e3, 1e3), 10.0),
+        (c(1e-6, 1e3), 1e-9),
+        (c(1e3, 0.0), 30.0),
+    ];
+    for (m, x) in corners {
+        let sphere = mie(m, x).unwrap();
+        let q = sphere.efficiencies();
+        let ctx = format!("m={m} x={x}: {q:?}");
+        for v in [q.qext, q.qsca, q.qabs, q.qback, q.g] {
+            assert!(v.is_finite(), "{ctx}");
+        }
+        assert!(
+            q.qsca > 0.0 && q.qabs >= 0.0 && q.qsca <= q.qext * (1.0 + 1e-12),
+            "{ctx}"
+        );
+        let s = sphere.amplitudes(-1.0);
+        assert!(s.s1.norm().is_finite(), "{ctx}");
+    }
+    // Just outside: rejected with the field named.
+    let err = mie(c(5e-4, 0.0), 1.0).unwrap_err().to_string();
+    assert!(err.contains("|m|"), "{err}");
+    let err = mie(c(1.5, 0.0), 1e-10).unwrap_err().to_string();
+    assert!(err.contains("x is 1e-10"), "{err}");
+}
+
+/// m = 1 exactly: nothing scatters. Zeros, not noise (g is reported as 0).
+#[test]
+fn index_one_scatters_nothing() {
+    let sphere = mie(c(1.0, 0.0), 10.0).unwrap();
+    assert_eq!(sphere.efficiencies(), Default::default());
+    assert_eq!(sphere.amplitudes(0.3), Default::default());
+    // And the limit m -> 1 is approached smoothly: Q_sca scales as |m - 1|^2.
+    let q1 = mie(c(1.0 + 1e-6, 0.0), 10.0).unwrap().efficiencies().qsca;
+    let q2 = mie(c(1.0 + 1e-9, 0.0), 10.0).unwrap().efficiencies().qsca;
+    assert!((q1 / q2 / 1e6 - 1.0).abs() < 1e-5, "{q1} {q2}");
+}
+
+/// Terms::Fixed far above x stops where chi_n would overflow instead of returning NaN.
+#[test]
+fn fixed_terms_far_above_x_are_finite() {
+    let mut solver = MieSolver::new();
+    for (x, n) in [(1e-9, 30), (1e-3, 200), (1.0, 500)] {
+        let fixed = SeriesOptions {
+            terms: Terms::Fixed(n),
+            ..Default::default()
+        };
+        let q = solver
+            .solve_with(c(1.5, 0.01), x, fixed)
+            .unwrap()
+            .efficiencies();
+        let q_default = mie(c(1.5, 0.01), x).unwrap().efficiencies();
+        assert!(
+            (q.qext / q_default.qext - 1.0).abs() < 1e-14,
+            "x={x} n={n}: {q:?}"
+        );
+        assert!(
+            (q.g - q_default.g).abs() <= 1e-13 * q_default.g.abs().max(1e-300),
+            "x={x} n={n}"
+        );
     }
 }
 

@@ -16,11 +16,13 @@
 //! - S1, S2: max(1e-12, 5e-15 x) of max(|S|, x sqrt(Q_sca)/2). The angular recurrence
 //!   accumulates rounding over N orders (measured 2.6e-12 at x = 1e3, 3.7e-10 at
 //!   x = 1e5); the target is 1e-8.
-//! - m near 1 (regime "near_one"): every coefficient is proportional to m - 1 and is a
-//!   difference of two functions at arguments x and m x, so relative precision is lost
-//!   in proportion to 1/|m - 1|: the tolerances above are raised by 1e-15/|m - 1| (Q's,
-//!   S) and 1e-14/|m - 1| (Q_back). Measured at |m - 1| = 1e-6: Q_sca 2.9e-10, Q_back
-//!   7.9e-9, S 1.8e-10.
+//! - m near 1 (regime "near_one"): every coefficient is proportional to m - 1. For
+//!   |m - 1| >= 1e-3 the numerators are differences of functions at x and m x and lose
+//!   about 3e-16/|m - 1|; below that they come from the recurrence for
+//!   Delta_n = R_n(x) - R_n(mx), which loses nothing to m - 1 but accumulates ~x eps
+//!   in the oscillatory orders (measured at x = 200: Q_sca 6.7e-14, Q_back 1.9e-12,
+//!   S 9.4e-13). The tolerances above gain 3e-16/max(|m-1|, 1e-3) (x10 for Q_back) and
+//!   1e-15 x for the Q's.
 
 use microscatter::mie::reference::{compare, reference_set, ReferenceCase};
 use microscatter::mie::MieSolver;
@@ -33,17 +35,16 @@ struct Tolerance {
 }
 
 fn tolerance(case: &ReferenceCase) -> Tolerance {
-    let near_one = (case.m() - 1.0).norm();
-    let loss = if case.regime == "near_one" {
-        1.0 / near_one
+    let (loss, along_x) = if case.regime == "near_one" {
+        (3e-16 / (case.m() - 1.0).norm().max(1e-3), 1e-15 * case.x)
     } else {
-        0.0
+        (0.0, 0.0)
     };
     Tolerance {
-        q: 1e-13 + 1e-15 * loss,
-        qabs: 1e-12 + 1e-15 * loss,
-        qback: (1e-12f64).max(2e-14 * case.x) + 1e-14 * loss,
-        s: (1e-12f64).max(5e-15 * case.x) + 1e-15 * loss,
+        q: 1e-13 + loss + along_x,
+        qabs: 1e-12 + loss + along_x,
+        qback: (1e-12f64).max(2e-14 * case.x) + 10.0 * loss,
+        s: (1e-12f64).max(5e-15 * case.x) + loss,
     }
 }
 

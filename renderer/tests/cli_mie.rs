@@ -133,6 +133,24 @@ fn batch_keeps_order_and_matches_single_runs() {
 }
 
 #[test]
+fn batch_accepts_documented_shorthands() {
+    // A real index as a plain number, null angles, and an empty batch.
+    let out = run(
+        &["mie", "--batch", "-"],
+        Some(r#"[{"m": 1.33, "x": 2.5, "angles_deg": null}]"#),
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let r: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    let q = microscatter::mie::mie(num_complex::Complex64::new(1.33, 0.0), 2.5)
+        .unwrap()
+        .efficiencies();
+    assert_eq!(r[0]["qext"].as_f64().unwrap(), q.qext);
+    let out = run(&["mie", "--batch", "-"], Some("[]"));
+    assert!(out.status.success());
+    assert_eq!(text(&out.stdout).trim(), "[]");
+}
+
+#[test]
 fn batch_errors_name_case_and_field_and_write_nothing() {
     let bad = [
         (
@@ -153,6 +171,14 @@ fn batch_errors_name_case_and_field_and_write_nothing() {
             "case 0, field \"radius\"",
         ),
         (r#"{"m": [1.5, 0], "x": 1}"#, "expected a JSON array"),
+        (
+            r#"[{"m": [1.5, 0], "x": 1, "x": 2}]"#,
+            "case 0, field \"x\": given twice",
+        ),
+        (
+            r#"[{"m": [1.5, 0], "x": 1, "angles_deg": [10, 200]}]"#,
+            "angle 1 is 200",
+        ),
         (r#"[{"m": [1.5, 0], "x": 1"#, "not valid JSON"),
     ];
     for (input, expected) in bad {
@@ -169,6 +195,12 @@ fn batch_errors_name_case_and_field_and_write_nothing() {
             text(&out.stdout)
         );
     }
+    let out = run(&["mie", "--batch", "-"], Some("[{\"m\": [1.5, 0]}]"));
+    assert!(
+        text(&out.stderr).starts_with("error: standard input: case 0"),
+        "{}",
+        text(&out.stderr)
+    );
     let out = run(&["mie", "--batch", "/nonexistent/cases.json"], None);
     assert!(text(&out.stderr).contains("/nonexistent/cases.json"));
 }

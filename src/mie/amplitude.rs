@@ -18,6 +18,13 @@ pub struct Amplitudes {
     pub s2: Complex64,
 }
 
+/// The amplitudes exactly forward (0 degrees) and backward (180 degrees).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForwardBackward {
+    pub forward: Amplitudes,
+    pub backward: Amplitudes,
+}
+
 /// The four independent elements of the Mueller (scattering) matrix of a sphere,
 /// Bohren & Huffman eq. 3.16, unnormalised (units of `|S|^2`):
 /// `S11 = (|S2|^2 + |S1|^2)/2`, `S12 = (|S2|^2 - |S1|^2)/2`, `S33 = Re(S2 S1*)`,
@@ -28,6 +35,45 @@ pub struct Mueller {
     pub s12: f64,
     pub s33: f64,
     pub s34: f64,
+}
+
+/// An angle that is not a scattering angle in `[0, 180]` degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AngleError {
+    /// Position in the list.
+    pub index: usize,
+    pub value: f64,
+}
+
+impl std::fmt::Display for AngleError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "angle {} is {}: scattering angles are in degrees, from 0 to 180",
+            self.index, self.value
+        )
+    }
+}
+
+impl std::error::Error for AngleError {}
+
+/// `mu = cos theta` for angles in degrees, checked to lie in `[0, 180]`; 0 and 180 map
+/// to exactly 1 and -1 (so the closed forms are used there).
+pub fn angles_to_mu(angles_deg: &[f64]) -> Result<Vec<f64>, AngleError> {
+    angles_deg
+        .iter()
+        .enumerate()
+        .map(|(index, &value)| {
+            if !(0.0..=180.0).contains(&value) {
+                return Err(AngleError { index, value });
+            }
+            Ok(if value == 180.0 {
+                -1.0
+            } else {
+                value.to_radians().cos()
+            })
+        })
+        .collect()
 }
 
 impl Amplitudes {
@@ -67,18 +113,12 @@ impl MieSeries {
         // Exactly forward and backward, pi_n and tau_n are +-n(n+1)/2; the closed forms
         // avoid the rounding the recurrence accumulates over N orders (~N eps).
         if mu.iter().any(|&m| m == 1.0 || m == -1.0) {
-            let (forward, backward) = self.forward_backward();
+            let ends = self.forward_backward();
             for (m, o) in mu.iter().zip(out.iter_mut()) {
                 if *m == 1.0 {
-                    *o = Amplitudes {
-                        s1: forward,
-                        s2: forward,
-                    };
+                    *o = ends.forward;
                 } else if *m == -1.0 {
-                    *o = Amplitudes {
-                        s1: backward,
-                        s2: -backward,
-                    };
+                    *o = ends.backward;
                 }
             }
         }
@@ -87,7 +127,7 @@ impl MieSeries {
     /// `S(0) = sum (2n+1)/2 (a_n + b_n)` and
     /// `S1(180) = -S2(180) = sum (2n+1)/2 (-1)^(n+1) (a_n - b_n)` (Bohren & Huffman
     /// section 4.4.4).
-    pub fn forward_backward(&self) -> (Complex64, Complex64) {
+    pub fn forward_backward(&self) -> ForwardBackward {
         let mut forward = Complex64::default();
         let mut backward = Complex64::default();
         let mut sign = 1.0;
@@ -97,7 +137,16 @@ impl MieSeries {
             backward += (a - b) * (half * sign);
             sign = -sign;
         }
-        (forward, backward)
+        ForwardBackward {
+            forward: Amplitudes {
+                s1: forward,
+                s2: forward,
+            },
+            backward: Amplitudes {
+                s1: backward,
+                s2: -backward,
+            },
+        }
     }
 
     fn amplitude_block(&self, mu: &[f64], out: &mut [Amplitudes]) {
@@ -141,6 +190,16 @@ impl MieSeries {
                 s2: Complex64::new(s2r[j], s2i[j]),
             };
         }
+    }
+
+    /// `S1`, `S2` at scattering angles in degrees, each in `[0, 180]`; 180 (and 0) use
+    /// the exact closed forms. An angle outside the range, or not finite, is an error
+    /// naming its position and value.
+    pub fn amplitudes_at_degrees(&self, angles_deg: &[f64]) -> Result<Vec<Amplitudes>, AngleError> {
+        let mu = angles_to_mu(angles_deg)?;
+        let mut out = vec![Amplitudes::default(); mu.len()];
+        self.amplitudes_into(&mu, &mut out);
+        Ok(out)
     }
 
     /// Mueller matrix elements at `mu = cos theta`.

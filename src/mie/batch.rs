@@ -2,13 +2,16 @@
 //! parallel evaluation that keeps input order.
 //!
 //! Input: a JSON array of objects `{"m": [re, im], "x": x, "angles_deg": [..]}`
-//! (`angles_deg` optional, each in `[0, 180]`). Output: one [`BatchResult`] per case.
+//! (`angles_deg` optional, each in `[0, 180]`; a real index may be given as a plain
+//! number, `"m": 1.33`). Each field may appear once. Output: one [`BatchResult`] per
+//! case.
 
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
 
+use super::amplitude::angles_to_mu;
 use super::series::{validate, MieSolver};
 
 /// One validated case of a batch.
@@ -69,11 +72,85 @@ pub fn parse_batch(json: &str) -> Result<Vec<BatchCase>, BatchError> {
     let Value::Array(items) = value else {
         return Err(whole("expected a JSON array of cases".into()));
     };
+    // serde_json keeps the last of duplicated keys; a case that names a field twice is
+    // ambiguous, so it is an error.
+    let keys: Vec<ObjectKeys> =
+        serde_json::from_str(json).map_err(|e| whole(format!("not valid JSON: {e}")))?;
+    for (i, case_keys) in keys.iter().enumerate() {
+        if let Some(dup) = case_keys.duplicate() {
+            return Err(BatchError {
+                case: Some(i),
+                field: dup.to_string(),
+                message: "given twice; give each field once".into(),
+            });
+        }
+    }
     items
         .iter()
         .enumerate()
         .map(|(i, item)| parse_case(i, item))
         .collect()
+}
+
+/// The keys of a JSON value if it is an object (in order, duplicates kept), else none.
+struct ObjectKeys(Vec<String>);
+
+impl ObjectKeys {
+    fn duplicate(&self) -> Option<&str> {
+        let keys = &self.0;
+        keys.iter()
+            .enumerate()
+            .find(|(i, k)| keys[..*i].contains(k))
+            .map(|(_, k)| k.as_str())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for ObjectKeys {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = ObjectKeys;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("any JSON value")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<ObjectKeys, A::Error> {
+                let mut keys = Vec::new();
+                while let Some((k, _)) = map.next_entry::<String, serde::de::IgnoredAny>()? {
+                    keys.push(k);
+                }
+                Ok(ObjectKeys(keys))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<ObjectKeys, A::Error> {
+                while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {}
+                Ok(ObjectKeys(Vec::new()))
+            }
+            fn visit_bool<E>(self, _: bool) -> Result<ObjectKeys, E> {
+                Ok(ObjectKeys(Vec::new()))
+            }
+            fn visit_i64<E>(self, _: i64) -> Result<ObjectKeys, E> {
+                Ok(ObjectKeys(Vec::new()))
+            }
+            fn visit_u64<E>(self, _: u64) -> Result<ObjectKeys, E> {
+                Ok(ObjectKeys(Vec::new()))
+            }
+            fn visit_f64<E>(self, _: f64) -> Result<ObjectKeys, E> {
+                Ok(ObjectKeys(Vec::new()))
+            }
+            fn visit_str<E>(self, _: &str) -> Result<ObjectKeys, E> {
+                Ok(ObjectKeys(Vec::new()))
+            }
+            fn visit_unit<E>(self) -> Result<ObjectKeys, E> {
+                Ok(ObjectKeys(Vec::new()))
+            }
+        }
+        d.deserialize_any(Visit)
+    }
 }
 
 fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
@@ -122,17 +199,14 @@ fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
         _ => "m",
     };
     validate(m, x).map_err(|e| err(field_of(&e), e.to_string()))?;
-    let angles_deg = match obj.get("angles_deg") {
+    let angles_deg: Vec<f64> = match obj.get("angles_deg") {
         None | Some(Value::Null) => Vec::new(),
         Some(Value::Array(list)) => list
             .iter()
             .enumerate()
-            .map(|(j, v)| match v.as_f64() {
-                Some(a) if (0.0..=180.0).contains(&a) => Ok(a),
-                _ => Err(err(
-                    "angles_deg",
-                    format!("angle {j} is {v}: angles are scattering angles in degrees, 0 to 180"),
-                )),
+            .map(|(j, v)| {
+                v.as_f64()
+                    .ok_or_else(|| err("angles_deg", format!("angle {j} is {v}, not a number")))
             })
             .collect::<Result<_, _>>()?,
         Some(other) => {
@@ -142,6 +216,7 @@ fn parse_case(index: usize, item: &Value) -> Result<BatchCase, BatchError> {
             ))
         }
     };
+    angles_to_mu(&angles_deg).map_err(|e| err("angles_deg", e.to_string()))?;
     Ok(BatchCase { m, x, angles_deg })
 }
 

@@ -55,7 +55,7 @@ impl fmt::Display for MieError {
                 max,
             } => write!(
                 f,
-                "{field} is {value}, outside the supported range [{min:e}, {max:e}]"
+                "{field} is {value:e}, outside the supported range [{min:e}, {max:e}]"
             ),
         }
     }

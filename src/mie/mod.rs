@@ -35,7 +35,7 @@ pub mod series;
 pub mod study;
 pub mod terms;
 
-pub use amplitude::{Amplitudes, Mueller};
+pub use amplitude::{angles_to_mu, Amplitudes, AngleError, ForwardBackward, Mueller};
 pub use error::MieError;
 pub use series::{
     mie, validate, Efficiencies, LogDerivative, MieSeries, MieSolver, SeriesOptions, Terms,

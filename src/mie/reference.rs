@@ -84,7 +84,19 @@ pub struct ReferenceErrors {
 impl ReferenceErrors {
     /// The largest efficiency error (Q_ext, Q_sca, Q_abs, g; not Q_back or S).
     pub fn worst_q(&self) -> f64 {
-        self.qext.max(self.qsca).max(self.qabs).max(self.g)
+        [self.qsca, self.qabs, self.g]
+            .into_iter()
+            .fold(self.qext, max_nan)
+    }
+}
+
+/// The larger of two errors, NaN if either is (`f64::max` would drop a NaN and hide a
+/// broken result).
+pub fn max_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
     }
 }
 

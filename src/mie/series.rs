@@ -19,14 +19,20 @@ pub const M_MAX: f64 = 1e3;
 /// (see `coefficients`).
 pub const M_MIN: f64 = 1e-3;
 
-/// How `D_n(m x)` is computed. Only [`LogDerivative::Lentz`] is exact everywhere; the
+/// Below this `|m - 1|` the numerators are formed from `Delta_n = R_n(x) - R_n(mx)`,
+/// carried by its own recurrence, instead of from `R_n(x)` and `R_n(mx)` separately,
+/// whose difference would lose `1/|m - 1|` in relative precision (see `near_one`).
+pub const NEAR_ONE: f64 = 1e-3;
+
+/// How `D_n(m x)` is computed. Only [`LogDerivative::ContinuedFraction`] is exact everywhere; the
 /// others exist so their cost and error can be measured against it
 /// (`microscatter plot mie-convergence`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogDerivative {
-    /// Continued fraction at the top order, then downward recurrence (default).
+    /// Lentz's continued fraction at the top order (evaluated by the Wallis
+    /// recurrences), then downward recurrence (default).
     #[default]
-    Lentz,
+    ContinuedFraction,
     /// Upward recurrence from `D_0 = cot z`: cheap, but unstable once `n > |m x|` and for
     /// large `Im(m) x` (Wiscombe 1979, section 4).
     Upward,
@@ -191,29 +197,21 @@ pub fn validate(m: Complex64, x: f64) -> Result<(), MieError> {
 pub struct MieSolver {
     /// `R_n(m x) = psi_{n+1}(mx) / psi_n(mx)`, `n = 1..=N`.
     ratio_mx: Vec<Complex64>,
-    /// `R_k(x)` for `k = n_osc..=N` (orders above the turning point).
+    /// `R_k(x)` for `k = ratio_x_lo..=N`: the orders above the turning point, or all
+    /// orders when `m` is near 1.
     ratio_x: Vec<f64>,
+    ratio_x_lo: usize,
+    /// `Delta_n = R_n(x) - R_n(mx)`, `n = 1..=N`, when `m` is near 1.
+    delta: Vec<Complex64>,
     /// `psi_n(x)`, `chi_n(x)` for `n = 0..=N+1`.
     psi: Vec<f64>,
     chi: Vec<f64>,
-    /// `a_n`, `b_n` as structure of arrays, and the absorption parts summed.
-    coef: Coefficients,
+    /// The absorption parts `Re a_n - |a_n|^2 + Re b_n - |b_n|^2`, `n = 1..=N`.
+    absorption: Vec<f64>,
     /// `[(2n+1)/(n(n+1)), (n-1)(n+1)/n]` for `n = 1..`, grown on demand (the weights of
     /// the asymmetry sums, kept to take divisions out of the summation loop).
     weights: Vec<[f64; 2]>,
     series: MieSeries,
-}
-
-/// Structure-of-arrays output of the coefficient pass (vectorisable layout).
-#[derive(Debug, Default, Clone)]
-struct Coefficients {
-    absorption: Vec<f64>,
-}
-
-impl Coefficients {
-    fn resize(&mut self, n: usize) {
-        ensure_len(&mut self.absorption, n);
-    }
 }
 
 /// Grow a scratch buffer to at least `n` elements; its contents are overwritten by the
@@ -249,11 +247,30 @@ impl MieSolver {
             Terms::Wiscombe => (wiscombe_terms(x), usize::MAX),
             Terms::Fixed(n) => (n.max(1), usize::MAX),
         };
+        if m == Complex64::new(1.0, 0.0) {
+            return Ok(self.no_particle(x));
+        }
+        let near_one = (m - 1.0).norm_sqr() < NEAR_ONE * NEAR_ONE;
         self.fill_ratios(m * x, n_terms, options.log_derivative);
-        self.riccati_bessel(x, n_terms);
-        self.coefficients(m, x, n_terms);
+        let n_terms = self.riccati_bessel(x, n_terms, near_one);
+        if near_one {
+            self.near_one(m, x, n_terms);
+        }
+        self.coefficients(m, x, n_terms, near_one);
         self.sum(m, x, n_terms, stop_from);
         Ok(&self.series)
+    }
+
+    /// `m = 1` exactly: the sphere is indistinguishable from its host and scatters
+    /// nothing. Every coefficient is 0, every efficiency 0, and `g` (undefined, 0/0) is
+    /// reported as 0; the series has no terms.
+    fn no_particle(&mut self, x: f64) -> &MieSeries {
+        let series = &mut self.series;
+        series.m = Complex64::new(1.0, 0.0);
+        series.x = x;
+        series.n = 0;
+        series.efficiencies = Efficiencies::default();
+        series
     }
 
     /// Take the last result out of the solver.
@@ -265,7 +282,7 @@ impl MieSolver {
         ensure_len(&mut self.ratio_mx, n_terms);
         let out = &mut self.ratio_mx[..n_terms];
         match method {
-            LogDerivative::Lentz => logderiv::fill_ratios(z, out),
+            LogDerivative::ContinuedFraction => logderiv::fill_ratios(z, out),
             LogDerivative::Upward => logderiv::fill_ratios_upward(z, out),
             LogDerivative::ZeroStart => logderiv::fill_ratios_zero_start(z, out),
         }
@@ -280,12 +297,19 @@ impl MieSolver {
     /// point `psi_n` is the minimal solution, the recurrence would lose every digit for
     /// small `x`, and `psi_{n} = psi_{n-1} R_{n-1}(x)` with `R_k` from the downward
     /// recurrence is used instead.
+    ///
+    /// Returns the number of orders usable: fewer than asked only when `chi_n` exceeds
+    /// 1e60 (possible only with [`Terms::Fixed`] far above `x`), where `a_n` and `b_n`
+    /// are zero to double precision anyway.
     #[inline(never)]
-    fn riccati_bessel(&mut self, x: f64, n_terms: usize) {
+    fn riccati_bessel(&mut self, x: f64, n_terms: usize, near_one: bool) -> usize {
         let inv_x = 1.0 / x;
         let n_osc = (x.floor() as usize).min(n_terms);
-        ensure_len(&mut self.ratio_x, n_terms - n_osc + 1);
-        logderiv::fill_ratios_real(x, n_osc, &mut self.ratio_x[..n_terms - n_osc + 1]);
+        // R_k(x) is needed above the turning point, and for every order near m = 1.
+        let lo = if near_one { 0 } else { n_osc };
+        self.ratio_x_lo = lo;
+        ensure_len(&mut self.ratio_x, n_terms - lo + 1);
+        logderiv::fill_ratios_real(x, lo, &mut self.ratio_x[..n_terms - lo + 1]);
 
         ensure_len(&mut self.psi, n_terms + 2);
         ensure_len(&mut self.chi, n_terms + 2);
@@ -324,7 +348,39 @@ impl MieSolver {
         }
         // Above the turning point: psi_n = psi_{n-1} R_{n-1}(x).
         for n in n_osc + 1..n_terms + 2 {
-            psi[n] = psi[n - 1] * self.ratio_x[n - 1 - n_osc];
+            psi[n] = psi[n - 1] * self.ratio_x[n - 1 - lo];
+        }
+        // Order n needs chi_{n+1}; past |chi| = 1e60 (where |a_n|, |b_n| < 1e-100) the
+        // squared denominators would approach the double range, so the sum stops there.
+        match chi.iter().position(|c| !(c.abs() < 1e60)) {
+            Some(first_big) => first_big.saturating_sub(2).clamp(1, n_terms),
+            None => n_terms,
+        }
+    }
+
+    /// `Delta_n = R_n(x) - R_n(mx)` for `m` near 1, by the downward recurrence that the
+    /// difference of two solutions of `R_{n-1}(z) = 1 / ((2n+1)/z - R_n(z))` obeys:
+    ///
+    /// `Delta_{n-1} = R_{n-1}(x) R_{n-1}(mx) [ (2n+1)(1-m)/(m x) + Delta_n ]`,
+    ///
+    /// where `1 - m` is exact. Every term is proportional to `m - 1`, so no digits are
+    /// lost however close `m` is to 1 (the plain difference `R_n(x) - R_n(mx)` would
+    /// lose `1/|m-1|`). The start `Delta_N = R_N(x) - R_N(mx)` carries that loss, but
+    /// for `m` near 1 order `N` lies above the turning point `|mx| ~ x`, where the
+    /// recurrence damps a start error by the square of `psi_N / psi_n`, which is below
+    /// 1e-17 by the choice of `N`.
+    fn near_one(&mut self, m: Complex64, x: f64, n_terms: usize) {
+        let lo = self.ratio_x_lo;
+        let rx = |n: usize| self.ratio_x[n - lo];
+        let rm = &self.ratio_mx[..n_terms];
+        ensure_len(&mut self.delta, n_terms);
+        let delta = &mut self.delta[..n_terms];
+        let step = (1.0 - m) * logderiv::recip(m) / x;
+        let mut d = rx(n_terms) - rm[n_terms - 1];
+        delta[n_terms - 1] = d;
+        for n in (2..=n_terms).rev() {
+            d = rm[n - 2] * rx(n - 1) * (step * (2 * n + 1) as f64 + d);
+            delta[n - 2] = d;
         }
     }
 
@@ -351,11 +407,16 @@ impl MieSolver {
     /// domain (`x >= 1e-9`, `|m| >= 1e-3`, `Re m, Im m <= 1e3`) the product stays below
     /// about 1e230, inside the double range; `tests/mie_invariants.rs` checks the corners.
     #[inline(never)]
-    fn coefficients(&mut self, m: Complex64, x: f64, n_terms: usize) {
+    ///
+    /// Near `m = 1` the numerators come from `Delta_n` (see `near_one`):
+    /// `P_a = psi_n [(n+1)/x (1-m)(1+m)/m^2 + Delta_n + R_n(mx) (m-1)/m]`,
+    /// `P_b = psi_n [Delta_n - (m-1) R_n(mx)]` (the same values, since `psi_{n+1} =
+    /// psi_n R_n(x)`), every term proportional to `m - 1`.
+    fn coefficients(&mut self, m: Complex64, x: f64, n_terms: usize, near_one: bool) {
         let inv_x = 1.0 / x;
         let inv_m = logderiv::recip(m);
         let contrast = (1.0 - m) * (1.0 + m) * inv_m * inv_m * inv_x;
-        self.coef.resize(n_terms);
+        ensure_len(&mut self.absorption, n_terms);
         let series = &mut self.series;
         for v in [
             &mut series.a_re,
@@ -366,22 +427,34 @@ impl MieSolver {
             ensure_len(v, n_terms);
         }
         let rm = &self.ratio_mx[..n_terms];
+        let delta = if near_one {
+            &self.delta[..n_terms]
+        } else {
+            &[][..]
+        };
+        let (m_1, m_1_over_m) = (m - 1.0, (m - 1.0) * inv_m);
         let psi = &self.psi[..n_terms + 2];
         let chi = &self.chi[..n_terms + 2];
         let (a_re, a_im) = (&mut series.a_re[..n_terms], &mut series.a_im[..n_terms]);
         let (b_re, b_im) = (&mut series.b_re[..n_terms], &mut series.b_im[..n_terms]);
-        let absorption = &mut self.coef.absorption[..n_terms];
+        let absorption = &mut self.absorption[..n_terms];
         for i in 0..n_terms {
             let n1 = (i + 2) as f64; // n + 1
             let r = rm[i];
             let ua = contrast * n1 - r * inv_m;
             let ub = -(m * r);
             let (p0, p1, c0, c1) = (psi[i + 1], psi[i + 2], chi[i + 1], chi[i + 2]);
-            // P = u psi_n + psi_{n+1}, Q = u chi_n + chi_{n+1}
-            let (pa_re, pa_im, qa_re, qa_im) =
-                (ua.re * p0 + p1, ua.im * p0, ua.re * c0 + c1, ua.im * c0);
-            let (pb_re, pb_im, qb_re, qb_im) =
-                (ub.re * p0 + p1, ub.im * p0, ub.re * c0 + c1, ub.im * c0);
+            // Q = u chi_n + chi_{n+1}; P = u psi_n + psi_{n+1}, or near m = 1 the same
+            // from Delta_n.
+            let (qa_re, qa_im) = (ua.re * c0 + c1, ua.im * c0);
+            let (qb_re, qb_im) = (ub.re * c0 + c1, ub.im * c0);
+            let (pa_re, pa_im, pb_re, pb_im) = if near_one {
+                let wa = contrast * n1 + delta[i] + r * m_1_over_m;
+                let wb = delta[i] - m_1 * r;
+                (wa.re * p0, wa.im * p0, wb.re * p0, wb.im * p0)
+            } else {
+                (ua.re * p0 + p1, ua.im * p0, ub.re * p0 + p1, ub.im * p0)
+            };
             // d = P - i Q
             let (da_re, da_im) = (pa_re + qa_im, pa_im - qa_re);
             let (db_re, db_im) = (pb_re + qb_im, pb_im - qb_re);
@@ -422,7 +495,7 @@ impl MieSolver {
             }));
         }
         let weights = &self.weights[..n_terms];
-        let absorption = &self.coef.absorption[..n_terms];
+        let absorption = &self.absorption[..n_terms];
         let series = &mut self.series;
         series.m = m;
         series.x = x;

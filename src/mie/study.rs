@@ -71,17 +71,17 @@ pub enum MethodTerms {
 pub const METHODS: [Method; 5] = [
     Method {
         name: "microscatter: continued fraction + Miller, adaptive N",
-        log_derivative: LogDerivative::Lentz,
+        log_derivative: LogDerivative::ContinuedFraction,
         terms: MethodTerms::Converged,
     },
     Method {
         name: "same, Wiscombe N = x + 4.05 x^1/3 + 2",
-        log_derivative: LogDerivative::Lentz,
+        log_derivative: LogDerivative::ContinuedFraction,
         terms: MethodTerms::Wiscombe,
     },
     Method {
         name: "fewer terms, N = x + 2 x^1/3 + 2",
-        log_derivative: LogDerivative::Lentz,
+        log_derivative: LogDerivative::ContinuedFraction,
         terms: MethodTerms::Fewer(2.0),
     },
     Method {

@@ -12,7 +12,7 @@
 //! up to about 2e-10 (x = 50, m = 1.5 + 0.01i: the first omitted term `a_68` is 1e-9),
 //! which misses a 1e-13 target. Requiring every omitted term to be below 1e-17 of the
 //! sum needs `c` between 6.0 and 6.7 over `0.1 <= x <= 1e5` and `0.75 <= |m| <= 14`.
-//! The default, [`converged_terms`], therefore stops adaptively: it sums at least
+//! The default ([`crate::mie::Terms::Converged`]) therefore stops adaptively: it sums at least
 //! Wiscombe's `N`, then continues until two consecutive terms are negligible, up to the
 //! ceiling [`max_terms`] = `x + 7 x^(1/3) + 3`. The adaptive stop costs one comparison
 //! per term and typically adds 2 to 10 per cent more terms than Wiscombe's `N`.
@@ -36,12 +36,6 @@ pub fn max_terms(x: f64) -> usize {
 /// side being `x^2 Q_sca / 2`, which bounds the term's share of `Q_ext`, `Q_sca` and
 /// (with `g` bounded by 1) of `g Q_sca`.
 pub const CONVERGED_REL: f64 = 1e-17;
-
-/// The default number of terms for size parameter `x` is decided during the sum; this
-/// returns the range it lies in, `(wiscombe_terms(x), max_terms(x))`.
-pub fn converged_terms(x: f64) -> (usize, usize) {
-    (wiscombe_terms(x), max_terms(x))
-}
 
 #[cfg(test)]
 mod tests {

@@ -8,7 +8,7 @@ use num_complex::Complex64;
 use serde_json::json;
 
 use microscatter::mie::batch::{parse_batch, run_batch};
-use microscatter::mie::{mie, Efficiencies};
+use microscatter::mie::{angles_to_mu, mie, Efficiencies};
 
 use super::CliResult;
 
@@ -73,22 +73,18 @@ pub fn run(args: MieArgs) -> CliResult {
         return Err("give --m and --x for one sphere, or --batch FILE".into());
     };
     let m = parse_index(m_text)?;
+    // Check the angles before the (possibly long) series.
+    angles_to_mu(&args.angles_deg).map_err(|e| format!("--angles-deg: {e}"))?;
     let sphere = mie(m, x).map_err(|e| e.to_string())?;
     let q = sphere.efficiencies();
-    for (i, a) in args.angles_deg.iter().enumerate() {
-        if !(0.0..=180.0).contains(a) {
-            return Err(format!(
-                "--angles-deg value {i} is {a}: scattering angles are 0 to 180 degrees"
-            ));
-        }
-    }
+    let amps = sphere
+        .amplitudes_at_degrees(&args.angles_deg)
+        .map_err(|e| format!("--angles-deg: {e}"))?;
     let rows: Vec<_> = args
         .angles_deg
         .iter()
-        .map(|&deg| {
-            let s = sphere.amplitudes(deg.to_radians().cos());
-            (deg, s, s.mueller(), sphere.phase_from_amplitudes(&s))
-        })
+        .zip(amps)
+        .map(|(&deg, s)| (deg, s, s.mueller(), sphere.phase_from_amplitudes(&s)))
         .collect();
     let mut out = std::io::stdout().lock();
     if args.json {
@@ -170,7 +166,12 @@ fn run_batch_file(path: &PathBuf) -> CliResult {
     } else {
         std::fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?
     };
-    let cases = parse_batch(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let source = if path.as_os_str() == "-" {
+        "standard input".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let cases = parse_batch(&text).map_err(|e| format!("{source}: {e}"))?;
     let results = run_batch(&cases);
     let mut out = std::io::stdout().lock();
     serde_json::to_writer(&mut out, &results).map_err(|e| e.to_string())?;
