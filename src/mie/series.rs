@@ -352,7 +352,7 @@ impl MieSolver {
         }
         // Order n needs chi_{n+1}; past |chi| = 1e60 (where |a_n|, |b_n| < 1e-100) the
         // squared denominators would approach the double range, so the sum stops there.
-        match chi.iter().position(|c| !(c.abs() < 1e60)) {
+        match chi.iter().position(|c| c.is_nan() || c.abs() >= 1e60) {
             Some(first_big) => first_big.saturating_sub(2).clamp(1, n_terms),
             None => n_terms,
         }

@@ -2,8 +2,9 @@
 """High-precision Lorenz-Mie reference values for a homogeneous sphere.
 
 This script is an independent reference generator for microscatter's Rust Mie
-code.  It uses nothing but Python 3.11 and mpmath and writes
-tests/data/mie_reference.json (next to this file).
+code.  It uses nothing but Python 3.11 and mpmath (optionally with gmpy2 as
+mpmath's backend, for speed only) and writes tests/data/mie_reference.json
+(next to this file).
 
 What it computes
     For each case (relative refractive index m, size parameter x) it computes,
@@ -71,6 +72,13 @@ Checks (results are stored in the JSON under "self_checks")
     * Q_ext = Q_sca for real m, and Re S(0) = x^2 Q_ext / 4;
     * published values (Bohren & Huffman appendix A, Wiscombe 1979 MIEV0 test
       cases, Du 2004 table 1, ...): per case under "published_check".
+    * the x = 1e6 cases (top of the toolkit's stated range, about 1e6
+      orders) are computed twice, the second time with 15 more working
+      digits (hence later psi and D starting points) and a series cut 10
+      digits tighter; the agreement per quantity, whether the stored doubles
+      are identical, and the digits lost to cancellation in the Q_back sum
+      are stored under "precision_recheck".  The first run's values are
+      written.
     Running with --verify recomputes every case with 25 more working digits
     (hence also later recurrence starting points) and a series cut 20 digits
     tighter, and reports the number of significant digits on which the two
@@ -78,12 +86,21 @@ Checks (results are stored in the JSON under "self_checks")
 
 How to run
     pip install mpmath          # only dependency; tested with mpmath 1.3.0
+    pip install gmpy2           # optional, strongly advised: mpmath then uses
+                                # GMP integers (tested with gmpy2 2.3.2).
+                                # The results are identical either way
+                                # (mpmath rounds correctly in both backends);
+                                # only the run time differs.
     python3 tests/data/mie_reference.py            # writes mie_reference.json
     python3 tests/data/mie_reference.py --jobs 2   # worker processes (default 2)
     python3 tests/data/mie_reference.py --verify   # precision self-test only
     python3 tests/data/mie_reference.py --only NAME_SUBSTRING --stdout
     Progress goes to stderr.  Output is deterministic: rerunning regenerates
     the file byte for byte.
+    Run time with gmpy2 on 2 cores: about 9 minutes, most of it the two
+    x = 1e6 cases (each about 3 minutes per run, two runs each, one case per
+    worker; about 3.4 GB of memory per worker).  Without gmpy2 the series
+    arithmetic is about 1.6 times slower.
 """
 
 import argparse
@@ -103,6 +120,13 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 OUT_PATH = os.path.join(HERE, "mie_reference.json")
 
 STD_ANGLES = [0, 1, 5, 10, 30, 45, 60, 90, 120, 150, 170, 179, 180]
+# Cases with x >= RECHECK_MIN_X (the x = 1e6 cases) are computed a second
+# time with RECHECK_EXTRA_DIGITS more working digits (hence also later
+# recurrence starting points) and a series cut RECHECK_EXTRA_TERMS digits
+# tighter; the agreement is written to self_checks.precision_recheck.
+RECHECK_MIN_X = 1e6
+RECHECK_EXTRA_DIGITS = 15
+RECHECK_EXTRA_TERMS = 10
 EXTRA_LARGE_ANGLES = [0.1, 0.5, 179.5]
 
 
@@ -181,9 +205,15 @@ def log_derivative(z, n_keep):
     base = max(n_keep, int(math.ceil(abs(complex(z)))))
     margin = int(60 + 10 * abs(complex(z)) ** (1.0 / 3.0))
     tol = mpf(10) ** (-(mp.dps - 8))
+    prev = None  # (start, D) of the last main run: after a doubling of M
+    # it is exactly the new check run, so it is reused rather than redone.
     while True:
         main = _d_downward(z, base + 2 * margin, n_keep)
-        check = _d_downward(z, base + margin, n_keep)
+        if prev is not None and prev[0] == base + margin:
+            check = prev[1]
+        else:
+            check = _d_downward(z, base + margin, n_keep)
+        prev = (base + 2 * margin, main)
         worst = mpf(0)
         for n in range(1, n_keep + 1):
             den = abs(main[n])
@@ -792,6 +822,9 @@ def run_case(case):
     mre, mim = case["m"]
     x = case["x"]
     r = compute(mre, mim, x, case["angles"])
+    recheck = None
+    if x >= RECHECK_MIN_X:
+        recheck = precision_recheck(case, r)
     with mp.workdps(r["wp"]):
         qabs = r["qext"] - r["qsca"]
         real_m = (mim == 0)
@@ -827,8 +860,67 @@ def run_case(case):
             "s0_check_rel": float(abs(r["s"][0][0].real - r["qext"] * mpf(x) ** 2 / 4)
                                   / (r["qext"] * mpf(x) ** 2 / 4))
             if case["angles"][0] == 0 else None,
+            "recheck": recheck,
         }
     return case["name"], out, diag, time.time() - t0
+
+
+def _agree_digits(u, v):
+    """Significant digits on which u and v (mpf/mpc) agree, relative to v."""
+    if u == v:
+        return 99.0
+    return float(-mpmath.log10(abs(u - v) / abs(v)))
+
+
+def precision_recheck(case, r1):
+    """Recompute a case with more digits and compare with the run r1.
+
+    Drops r1's coefficient lists (only the summed results are needed
+    afterwards) so that both runs are never held in memory at once.
+    """
+    mre, mim = case["m"]
+    x = case["x"]
+    a, b = r1.pop("a"), r1.pop("b")
+    with mp.workdps(r1["wp"]):
+        # Cancellation in Q_back: sum |terms| against |sum| = x sqrt(Q_back).
+        tot = mpf(0)
+        for n in range(1, len(a)):
+            tot += (2 * n + 1) * abs(a[n] - b[n])
+        back_cancel = float(mpmath.log10(tot / (mpf(x) * mpmath.sqrt(r1["qback"]))))
+    del a, b
+    r2 = compute(mre, mim, x, case["angles"],
+                 extra_digits=RECHECK_EXTRA_DIGITS,
+                 extra_terms=RECHECK_EXTRA_TERMS)
+    r2.pop("a")
+    r2.pop("b")
+    with mp.workdps(r2["wp"]):
+        q = {k: (r1[k], r2[k]) for k in ("qext", "qsca", "qback", "g")}
+        if mim != 0:
+            q["qabs"] = (r1["qext"] - r1["qsca"], r2["qext"] - r2["qsca"])
+        for i, deg in enumerate(case["angles"]):
+            for j, sname in enumerate(("s1", "s2")):
+                q["%s[%s]" % (sname, fmt_num(deg))] = (r1["s"][i][j],
+                                                      r2["s"][i][j])
+        digits = {k: round(_agree_digits(u, v), 1) for k, (u, v) in q.items()}
+        same_doubles = True
+        for u, v in q.values():
+            for cu, cv in ((mpmath.re(u), mpmath.re(v)),
+                           (mpmath.im(u), mpmath.im(v))):
+                if to_double(cu) != to_double(cv):
+                    same_doubles = False
+    return {
+        "name": case["name"],
+        "m": [input_float(mre), input_float(mim)], "x": input_float(x),
+        "working_digits": [r1["wp"], r2["wp"]],
+        "term_cut_digits": [TERM_DIGITS, TERM_DIGITS + RECHECK_EXTRA_TERMS],
+        "n_terms": [r1["n_terms"], r2["n_terms"]],
+        "n_psi_start": [r1["info"]["n_psi_start"], r2["info"]["n_psi_start"]],
+        "n_d_start": [r1["info"]["n_d_start"], r2["info"]["n_d_start"]],
+        "qback_cancellation_digits": round(back_cancel, 1),
+        "min_agreeing_digits": min(digits.values()),
+        "agreeing_digits": digits,
+        "same_doubles": same_doubles,
+    }
 
 
 # ---------------------------------------------------------------------------
@@ -971,7 +1063,8 @@ def cost_estimate(case):
     mre, mim = case["m"]
     n = x + 4 * x ** (1 / 3) + 10
     nz = abs(complex(mre, mim)) * x
-    return (3 * n + max(n, nz)) * (1 + 0.1 * len(case["angles"]))
+    cost = (3 * n + max(n, nz)) * (1 + 0.1 * len(case["angles"]))
+    return 2 * cost if x >= RECHECK_MIN_X else cost
 
 
 def main():
@@ -1009,6 +1102,7 @@ def main():
         return
 
     results = {}
+    rechecks = {}
     worst_real = 0.0
     worst_s0 = 0.0
     for k, (name, out, diag, dt) in enumerate(
@@ -1022,6 +1116,16 @@ def main():
         print("[%3d/%d %6.0fs] %-45s n=%-6d wp=%d %.1fs%s" %
               (k + 1, len(cases), time.time() - t0, name, out["n_terms"],
                diag["working_digits"], dt, bad), file=sys.stderr)
+        if diag["recheck"] is not None:
+            rc = diag["recheck"]
+            rechecks[name] = rc
+            print("      recheck with +%d digits: agree to %.1f digits "
+                  "(doubles %s); Q_back cancels %.1f digits" %
+                  (RECHECK_EXTRA_DIGITS, rc["min_agreeing_digits"],
+                   "identical" if rc["same_doubles"] else "DIFFER",
+                   rc["qback_cancellation_digits"]), file=sys.stderr)
+            if rc["min_agreeing_digits"] < OUT_DPS - 10:
+                raise SystemExit("precision recheck failed for %s" % name)
         if diag["real_m_ext_minus_sca_rel"] is not None:
             worst_real = max(worst_real, diag["real_m_ext_minus_sca_rel"])
             if diag["real_m_ext_minus_sca_rel"] > 1e-60:
@@ -1078,6 +1182,22 @@ def main():
                         "Gauss-Legendre quadrature (mpmath.quad), compared "
                         "with the series",
                 "cases": check_quadrature(),
+            },
+            "precision_recheck": {
+                "what": "cases with x >= %g computed twice, the second time "
+                        "with %d more working digits (so also later psi and "
+                        "D starting points) and a series cut %d digits "
+                        "tighter: significant digits on which the two runs "
+                        "agree, per quantity (qabs = qext - qsca; s1[deg], "
+                        "s2[deg] as complex numbers), and whether every "
+                        "stored double is the same; qback_cancellation_"
+                        "digits = log10(sum (2n+1)|a_n - b_n| / (x sqrt("
+                        "Q_back))), the digits lost to cancellation in the "
+                        "backscattering sum" % (RECHECK_MIN_X,
+                                                RECHECK_EXTRA_DIGITS,
+                                                RECHECK_EXTRA_TERMS),
+                "cases": [rechecks[c["name"]] for c in cases
+                          if c["name"] in rechecks],
             },
         }
     text = dumps(doc) + "\n"
