@@ -226,13 +226,9 @@ pub fn evaluate_case(solver: &mut MieSolver, case: &BatchCase) -> BatchResult {
         .solve(case.m, case.x)
         .expect("batch cases are validated");
     let q = series.efficiencies();
-    let mu: Vec<f64> = case
-        .angles_deg
-        .iter()
-        .map(|a| a.to_radians().cos())
-        .collect();
-    let mut amps = vec![Default::default(); mu.len()];
-    series.amplitudes_into(&mu, &mut amps);
+    let amps = series
+        .amplitudes_at_degrees(&case.angles_deg)
+        .expect("batch angles are validated");
     BatchResult {
         qext: q.qext,
         qsca: q.qsca,

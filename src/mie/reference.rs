@@ -112,19 +112,15 @@ pub fn relative_error(got: f64, want: f64) -> f64 {
 /// Compare a computed series with a reference case.
 pub fn compare(series: &MieSeries, case: &ReferenceCase) -> ReferenceErrors {
     let q = series.efficiencies();
-    let mu: Vec<f64> = case
-        .angles_deg
-        .iter()
-        .map(|a| a.to_radians().cos())
-        .collect();
-    let mut amps = vec![super::Amplitudes::default(); mu.len()];
-    series.amplitudes_into(&mu, &mut amps);
+    let amps = series
+        .amplitudes_at_degrees(&case.angles_deg)
+        .expect("reference angles are in [0, 180]");
     let typical = case.x * case.qsca.sqrt() / 2.0;
     let mut s = 0.0f64;
     for (i, amp) in amps.iter().enumerate() {
         for (got, want) in [(amp.s1, case.s1[i]), (amp.s2, case.s2[i])] {
             let want = Complex64::new(want[0], want[1]);
-            s = s.max((got - want).norm() / want.norm().max(typical));
+            s = max_nan(s, (got - want).norm() / want.norm().max(typical));
         }
     }
     ReferenceErrors {
