@@ -97,10 +97,13 @@ How to run
     python3 tests/data/mie_reference.py --only NAME_SUBSTRING --stdout
     Progress goes to stderr.  Output is deterministic: rerunning regenerates
     the file byte for byte.
-    Run time with gmpy2 on 2 cores: about 9 minutes, most of it the two
-    x = 1e6 cases (each about 3 minutes per run, two runs each, one case per
-    worker; about 3.4 GB of memory per worker).  Without gmpy2 the series
-    arithmetic is about 1.6 times slower.
+    Run time with gmpy2 on 2 cores: 6 to 9 minutes, almost all of it the
+    two x = 1e6 cases, which run side by side, one per worker (each 2.5 to 4
+    minutes per run, two runs each, up to 3.4 GB of memory per worker); the
+    other 108 cases take about 20 s and the self checks about 30 s more.
+    Without gmpy2 (pure-Python mpmath backend) the arithmetic is about 1.6
+    times slower (measured on an x = 1e5 case), so expect about 10 to 15
+    minutes.
 """
 
 import argparse
@@ -679,6 +682,13 @@ def build_cases():
         for x in (0.5, 10, 200):
             add("near_one_m%s_x%s" % (m_name(mre, mim), fmt_num(x)),
                 "m close to 1 grid", "near_one", mre, mim, x)
+    # m within 1e-8 ... 1e-12 of 1: every coefficient is proportional to m - 1, so
+    # these test that no relative precision is lost to it.
+    for mre, mim in ((1.00000001, 0.0), (1.0000000001, 0.0), (1.000000000001, 0.0),
+                     (1.0, 1e-9), (1.000000001, 1e-10)):
+        for x in (0.5, 10, 1000):
+            add("near_one_m%s_x%s" % (m_name(mre, mim), fmt_num(x)),
+                "m within 1e-8 of 1", "near_one", mre, mim, x)
     # m below 1.
     for mre, mim in ((0.01, 0.0), (0.01, 0.5), (0.5, 0.0), (0.9, 0.0),
                      (0.75, 0.2)):
