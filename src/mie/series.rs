@@ -214,6 +214,76 @@ pub struct MieSolver {
     series: MieSeries,
 }
 
+/// Inputs of the coefficient loop, all of length `N` (`psi`, `chi`: `N + 2`).
+struct CoefficientInputs<'a> {
+    m: Complex64,
+    inv_m: Complex64,
+    /// `(1 - m)(1 + m) / (m^2 x)`
+    contrast: Complex64,
+    rm: &'a [Complex64],
+    /// `Delta_n` when near 1 (unused otherwise).
+    delta: &'a [Complex64],
+    psi: &'a [f64],
+    chi: &'a [f64],
+}
+
+struct CoefficientOutputs<'a> {
+    a_re: &'a mut [f64],
+    a_im: &'a mut [f64],
+    b_re: &'a mut [f64],
+    b_im: &'a mut [f64],
+    absorption: &'a mut [f64],
+}
+
+/// The loop of `MieSolver::coefficients`; `NEAR_ONE` selects how `P` is formed.
+#[inline(always)]
+fn coefficient_loop<const NEAR_ONE: bool>(inp: &CoefficientInputs, out: CoefficientOutputs) {
+    let n_terms = inp.rm.len();
+    let (m, inv_m, contrast) = (inp.m, inp.inv_m, inp.contrast);
+    let (m_1, m_1_over_m) = (m - 1.0, (m - 1.0) * inv_m);
+    let (rm, delta, psi, chi) = (
+        inp.rm,
+        &inp.delta[..n_terms],
+        &inp.psi[..n_terms + 2],
+        &inp.chi[..n_terms + 2],
+    );
+    let (a_re, a_im) = (&mut out.a_re[..n_terms], &mut out.a_im[..n_terms]);
+    let (b_re, b_im) = (&mut out.b_re[..n_terms], &mut out.b_im[..n_terms]);
+    let absorption = &mut out.absorption[..n_terms];
+    for i in 0..n_terms {
+        let n1 = (i + 2) as f64; // n + 1
+        let r = rm[i];
+        let ua = contrast * n1 - r * inv_m;
+        let ub = -(m * r);
+        let (p0, p1, c0, c1) = (psi[i + 1], psi[i + 2], chi[i + 1], chi[i + 2]);
+        // Q = u chi_n + chi_{n+1}; P = u psi_n + psi_{n+1}, or near m = 1 the same
+        // from Delta_n.
+        let (qa_re, qa_im) = (ua.re * c0 + c1, ua.im * c0);
+        let (qb_re, qb_im) = (ub.re * c0 + c1, ub.im * c0);
+        let (pa_re, pa_im, pb_re, pb_im) = if NEAR_ONE {
+            let wa = contrast * n1 + delta[i] + r * m_1_over_m;
+            let wb = delta[i] - m_1 * r;
+            (wa.re * p0, wa.im * p0, wb.re * p0, wb.im * p0)
+        } else {
+            (ua.re * p0 + p1, ua.im * p0, ub.re * p0 + p1, ub.im * p0)
+        };
+        // d = P - i Q
+        let (da_re, da_im) = (pa_re + qa_im, pa_im - qa_re);
+        let (db_re, db_im) = (pb_re + qb_im, pb_im - qb_re);
+        let na = da_re * da_re + da_im * da_im;
+        let nb = db_re * db_re + db_im * db_im;
+        let inv = 1.0 / (na * nb);
+        let (ia, ib) = (inv * nb, inv * na);
+        // c = P conj(d) / |d|^2
+        a_re[i] = (pa_re * da_re + pa_im * da_im) * ia;
+        a_im[i] = (pa_im * da_re - pa_re * da_im) * ia;
+        b_re[i] = (pb_re * db_re + pb_im * db_im) * ib;
+        b_im[i] = (pb_im * db_re - pb_re * db_im) * ib;
+        // -Im(P conj Q) / |d|^2
+        absorption[i] = (pa_re * qa_im - pa_im * qa_re) * ia + (pb_re * qb_im - pb_im * qb_re) * ib;
+    }
+}
+
 /// Grow a scratch buffer to at least `n` elements; its contents are overwritten by the
 /// caller, so it is neither cleared nor shrunk (no memset per sphere).
 fn ensure_len<T: Default + Clone>(v: &mut Vec<T>, n: usize) {
@@ -426,50 +496,31 @@ impl MieSolver {
         ] {
             ensure_len(v, n_terms);
         }
-        let rm = &self.ratio_mx[..n_terms];
-        let delta = if near_one {
-            &self.delta[..n_terms]
-        } else {
-            &[][..]
-        };
-        let (m_1, m_1_over_m) = (m - 1.0, (m - 1.0) * inv_m);
-        let psi = &self.psi[..n_terms + 2];
-        let chi = &self.chi[..n_terms + 2];
-        let (a_re, a_im) = (&mut series.a_re[..n_terms], &mut series.a_im[..n_terms]);
-        let (b_re, b_im) = (&mut series.b_re[..n_terms], &mut series.b_im[..n_terms]);
-        let absorption = &mut self.absorption[..n_terms];
-        for i in 0..n_terms {
-            let n1 = (i + 2) as f64; // n + 1
-            let r = rm[i];
-            let ua = contrast * n1 - r * inv_m;
-            let ub = -(m * r);
-            let (p0, p1, c0, c1) = (psi[i + 1], psi[i + 2], chi[i + 1], chi[i + 2]);
-            // Q = u chi_n + chi_{n+1}; P = u psi_n + psi_{n+1}, or near m = 1 the same
-            // from Delta_n.
-            let (qa_re, qa_im) = (ua.re * c0 + c1, ua.im * c0);
-            let (qb_re, qb_im) = (ub.re * c0 + c1, ub.im * c0);
-            let (pa_re, pa_im, pb_re, pb_im) = if near_one {
-                let wa = contrast * n1 + delta[i] + r * m_1_over_m;
-                let wb = delta[i] - m_1 * r;
-                (wa.re * p0, wa.im * p0, wb.re * p0, wb.im * p0)
+        let inputs = CoefficientInputs {
+            m,
+            inv_m,
+            contrast,
+            rm: &self.ratio_mx[..n_terms],
+            delta: if near_one {
+                &self.delta[..n_terms]
             } else {
-                (ua.re * p0 + p1, ua.im * p0, ub.re * p0 + p1, ub.im * p0)
-            };
-            // d = P - i Q
-            let (da_re, da_im) = (pa_re + qa_im, pa_im - qa_re);
-            let (db_re, db_im) = (pb_re + qb_im, pb_im - qb_re);
-            let na = da_re * da_re + da_im * da_im;
-            let nb = db_re * db_re + db_im * db_im;
-            let inv = 1.0 / (na * nb);
-            let (ia, ib) = (inv * nb, inv * na);
-            // c = P conj(d) / |d|^2
-            a_re[i] = (pa_re * da_re + pa_im * da_im) * ia;
-            a_im[i] = (pa_im * da_re - pa_re * da_im) * ia;
-            b_re[i] = (pb_re * db_re + pb_im * db_im) * ib;
-            b_im[i] = (pb_im * db_re - pb_re * db_im) * ib;
-            // -Im(P conj Q) / |d|^2
-            absorption[i] =
-                (pa_re * qa_im - pa_im * qa_re) * ia + (pb_re * qb_im - pb_im * qb_re) * ib;
+                &self.ratio_mx[..n_terms]
+            },
+            psi: &self.psi[..n_terms + 2],
+            chi: &self.chi[..n_terms + 2],
+        };
+        let out = CoefficientOutputs {
+            a_re: &mut series.a_re[..n_terms],
+            a_im: &mut series.a_im[..n_terms],
+            b_re: &mut series.b_re[..n_terms],
+            b_im: &mut series.b_im[..n_terms],
+            absorption: &mut self.absorption[..n_terms],
+        };
+        // Two monomorphised loops, each free of branches, so both vectorise.
+        if near_one {
+            coefficient_loop::<true>(&inputs, out);
+        } else {
+            coefficient_loop::<false>(&inputs, out);
         }
     }
 

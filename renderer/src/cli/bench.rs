@@ -192,15 +192,6 @@ pub fn run(args: BenchArgs) -> CliResult {
         });
         println!("{}", serde_json::to_string_pretty(&doc).unwrap());
     } else {
-        println!("{:<22} {:>14}  what", "workload", "time/call");
-        for w in &results {
-            println!(
-                "{:<22} {:>14}  {}",
-                w.name,
-                format_seconds(w.seconds),
-                w.what
-            );
-        }
         println!(
             "(median of {repeats} repeats; rayon threads: {})",
             rayon::current_num_threads()
