@@ -65,7 +65,9 @@ pub fn run(args: DemoArgs) -> CliResult {
             w[0], w[1], w[2], w[3], w[4], w[5]
         );
     }
-    println!("   (worst relative error per regime; near_one loses ~1e-16/|m-1| by nature)\n");
+    println!(
+        "   (worst relative error per regime; the bounds and their reasons are in BENCHMARKS.md)\n"
+    );
 
     // 2. Speed.
     let (min_time, repeats) = if args.quick {
