@@ -114,7 +114,7 @@ fn mie_convergence_chart(set: &ReferenceSet, out: &Path) -> Result<Vec<PathBuf>,
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let panel = |title: &str, y: &str, series: Vec<Series>| {
+    let panel = |title: &str, y: &str, series: Vec<Series>, legend: LegendPosition| {
         Chart::new(title)
             .x_label("(N - x) / x^(1/3): number of terms N on Wiscombe's scale")
             .y_label(y)
@@ -124,18 +124,20 @@ fn mie_convergence_chart(set: &ReferenceSet, out: &Path) -> Result<Vec<PathBuf>,
             .vline(4.05, "Wiscombe N")
             .vline(7.0, "default ceiling")
             .hline(1e-13, "1e-13")
-            .legend(LegendPosition::LowerLeft)
+            .legend(legend)
     };
     let figure = Figure::pair(
         panel(
             "Q_ext",
             "relative error of Q_ext vs 50-digit reference",
             q_series,
+            LegendPosition::LowerLeft,
         ),
         panel(
-            "S1, S2 (worst angle)",
+            "S1, S2 (worst angle; colours as left)",
             "error of S / max(|S|, x sqrt(Q_sca)/2)",
             s_series,
+            LegendPosition::Hidden,
         ),
     )
     .title("Lorenz-Mie series: error against the number of terms (errors < 1e-17 drawn at 1e-17)");
