@@ -226,6 +226,13 @@ pub fn fill_ratios(z: Complex64, out: &mut [Complex64]) {
     }
 }
 
+/// `psi_{n-1}(x) / psi_n(x)` for real `x` from the continued fraction (real arithmetic).
+pub fn psi_ratio_real(n: usize, x: f64) -> f64 {
+    wallis(n, 1.0 / x, CF_MAX_TERMS)
+        .expect("continued fraction converges")
+        .0
+}
+
 /// Real-argument version: `out[i] = R_k(x)` for `k = k_lo + i` (`k_lo >= 0`). Used for
 /// `psi_n(x)` above the turning point, where `psi_{k+1} = psi_k R_k` replaces the
 /// upward recurrence, which loses every digit there for small `x`.

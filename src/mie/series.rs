@@ -375,11 +375,18 @@ impl MieSolver {
     fn riccati_bessel(&mut self, x: f64, n_terms: usize, near_one: bool) -> usize {
         let inv_x = 1.0 / x;
         let n_osc = (x.floor() as usize).min(n_terms);
-        // R_k(x) is needed above the turning point, and for every order near m = 1.
+        // Near m = 1 the ratios R_k(x) are needed at every order (for Delta_n), and with
+        // more terms than the default (Terms::Fixed) the unnormalised downward values
+        // below could overflow: psi_n then comes from the ratios. Otherwise psi_n above
+        // the turning point comes from Miller's downward recurrence, normalised to the
+        // upward value at n_osc, with no division on the serial chain.
+        let use_ratios = near_one || n_terms > max_terms(x);
         let lo = if near_one { 0 } else { n_osc };
         self.ratio_x_lo = lo;
-        ensure_len(&mut self.ratio_x, n_terms - lo + 1);
-        logderiv::fill_ratios_real(x, lo, &mut self.ratio_x[..n_terms - lo + 1]);
+        if use_ratios {
+            ensure_len(&mut self.ratio_x, n_terms - lo + 1);
+            logderiv::fill_ratios_real(x, lo, &mut self.ratio_x[..n_terms - lo + 1]);
+        }
 
         ensure_len(&mut self.psi, n_terms + 2);
         ensure_len(&mut self.chi, n_terms + 2);
@@ -416,9 +423,31 @@ impl MieSolver {
             (chi_2, chi_1) = (chi_n, chi_n1);
             n += 2;
         }
-        // Above the turning point: psi_n = psi_{n-1} R_{n-1}(x).
-        for n in n_osc + 1..n_terms + 2 {
-            psi[n] = psi[n - 1] * self.ratio_x[n - 1 - lo];
+        if use_ratios {
+            // Above the turning point: psi_n = psi_{n-1} R_{n-1}(x).
+            for n in n_osc + 1..n_terms + 2 {
+                psi[n] = psi[n - 1] * self.ratio_x[n - 1 - lo];
+            }
+        } else {
+            // psi~_{N+1} = 1, psi~_N = psi_N / psi_{N+1} (continued fraction), then
+            // psi~_{k-1} = (2k+1)/x psi~_k - psi~_{k+1} down to n_osc. The growth from N to
+            // n_osc is below 1e40 over the accepted domain (it is what makes a_N ~ 1e-17).
+            let (mut hi, mut lo_val) = (1.0, logderiv::psi_ratio_real(n_terms + 1, x));
+            psi[n_terms + 1] = hi;
+            psi[n_terms] = lo_val;
+            for k in (n_osc + 1..=n_terms).rev() {
+                let next = (2 * k + 1) as f64 * inv_x * lo_val - hi;
+                if k - 1 > n_osc {
+                    psi[k - 1] = next;
+                }
+                (hi, lo_val) = (lo_val, next);
+            }
+            // lo_val is psi~_{n_osc}: scale to the upward value there (past the last zero of
+            // psi_n(x) in n, so never near 0).
+            let scale = psi[n_osc] / lo_val;
+            for v in &mut psi[n_osc + 1..] {
+                *v *= scale;
+            }
         }
         // Order n needs chi_{n+1}; past |chi| = 1e60 (where |a_n|, |b_n| < 1e-100) the
         // squared denominators would approach the double range, so the sum stops there.
