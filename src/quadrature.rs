@@ -6,6 +6,15 @@
 //! |S2|^2` of an `N`-term Mie series is a polynomial of degree `2N` in `mu`, so
 //! `N + 2` nodes integrate a Mie phase function to rounding error.
 
+/// An `n`-point Gauss-Legendre rule: `integral f(x) dx ~ sum w_i f(x_i)` on `[-1, 1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaussLegendre {
+    /// Nodes `x_i`, ascending.
+    pub nodes: Vec<f64>,
+    /// Weights `w_i`, summing to 2.
+    pub weights: Vec<f64>,
+}
+
 /// Nodes and weights of the `n`-point Gauss-Legendre rule on `[-1, 1]`, nodes
 /// ascending.
 ///
@@ -13,7 +22,7 @@
 /// approximation `cos(pi (4k - 1) / (4n + 2))` (Abramowitz & Stegun 22.16.6), with
 /// `P_n` and `P_n'` from the three-term recurrence; weights `2 / ((1 - x^2) P_n'(x)^2)`
 /// (A&S 25.4.29). Accurate to a few ulp for `n` up to about 1e5; cost `O(n^2)`.
-pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+pub fn gauss_legendre(n: usize) -> GaussLegendre {
     let mut nodes = vec![0.0; n];
     let mut weights = vec![0.0; n];
     let nf = n as f64;
@@ -41,7 +50,7 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     if n % 2 == 1 {
         nodes[n / 2] = 0.0;
     }
-    (nodes, weights)
+    GaussLegendre { nodes, weights }
 }
 
 /// `P_n(x)` and `P_n'(x)` by the recurrence `(k+1) P_{k+1} = (2k+1) x P_k - k P_{k-1}`.
@@ -68,7 +77,10 @@ mod tests {
     fn integrates_polynomials_exactly() {
         // int_{-1}^{1} x^k dx = 2/(k+1) for even k, 0 for odd k.
         for n in [1, 2, 5, 16, 101] {
-            let (x, w) = gauss_legendre(n);
+            let GaussLegendre {
+                nodes: x,
+                weights: w,
+            } = gauss_legendre(n);
             for k in 0..(2 * n) {
                 let got: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(k as i32)).sum();
                 let want = if k % 2 == 0 {
@@ -83,7 +95,10 @@ mod tests {
 
     #[test]
     fn weights_sum_to_two_and_nodes_ascend() {
-        let (x, w) = gauss_legendre(1000);
+        let GaussLegendre {
+            nodes: x,
+            weights: w,
+        } = gauss_legendre(1000);
         assert!((w.iter().sum::<f64>() - 2.0).abs() < 1e-13);
         assert!(x.windows(2).all(|p| p[0] < p[1]));
     }

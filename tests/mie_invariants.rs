@@ -70,10 +70,11 @@ fn phase_function_normalisation_and_asymmetry_by_quadrature() {
         for x in [0.05, 1.0, 7.0, 60.0, 400.0] {
             let sphere = mie(m, x).unwrap();
             let g = sphere.efficiencies().g;
-            let (mu, w) = gauss_legendre(sphere.n_terms() + 2);
+            let rule = gauss_legendre(sphere.n_terms() + 2);
+            let (mu, w) = (&rule.nodes, &rule.weights);
             let two_pi = 2.0 * std::f64::consts::PI;
             let (mut norm, mut mean) = (0.0, 0.0);
-            for (mu, w) in mu.iter().zip(&w) {
+            for (mu, w) in mu.iter().zip(w) {
                 let p = sphere.phase_function(*mu);
                 norm += two_pi * w * p;
                 mean += two_pi * w * p * mu;

@@ -57,7 +57,8 @@ pub fn parse_index(text: &str) -> Result<Complex64, String> {
         };
         let re: f64 = re.parse().map_err(|_| bad())?;
         let im: f64 = im.trim_start_matches('+').parse().map_err(|_| bad())?;
-        Ok(Complex64::new(re, im))
+        // + 0.0 turns a written -0 into 0, so "1.5-0i" is not shown as "1.5-0i".
+        Ok(Complex64::new(re + 0.0, im + 0.0))
     } else {
         s.parse::<f64>()
             .map(|re| Complex64::new(re, 0.0))
@@ -84,7 +85,7 @@ pub fn run(args: MieArgs) -> CliResult {
         .angles_deg
         .iter()
         .zip(amps)
-        .map(|(&deg, s)| (deg, s, s.mueller(), sphere.phase_from_amplitudes(&s)))
+        .map(|(&deg, s)| (deg + 0.0, s, s.mueller(), sphere.phase_from_amplitudes(&s)))
         .collect();
     let mut out = std::io::stdout().lock();
     if args.json {
