@@ -371,7 +371,6 @@ impl MieSolver {
     /// Returns the number of orders usable: fewer than asked only when `chi_n` exceeds
     /// 1e60 (possible only with [`Terms::Fixed`] far above `x`), where `a_n` and `b_n`
     /// are zero to double precision anyway.
-    #[inline(never)]
     fn riccati_bessel(&mut self, x: f64, n_terms: usize, near_one: bool) -> usize {
         let inv_x = 1.0 / x;
         let n_osc = (x.floor() as usize).min(n_terms);
@@ -505,7 +504,6 @@ impl MieSolver {
     /// Both reciprocals come from one division, `1/(|d_a|^2 |d_b|^2)`. Over the accepted
     /// domain (`x >= 1e-9`, `|m| >= 1e-3`, `Re m, Im m <= 1e3`) the product stays below
     /// about 1e230, inside the double range; `tests/mie_invariants.rs` checks the corners.
-    #[inline(never)]
     ///
     /// Near `m = 1` the numerators come from `Delta_n` (see `near_one`):
     /// `P_a = psi_n [(n+1)/x (1-m)(1+m)/m^2 + Delta_n + R_n(mx) (m-1)/m]`,
@@ -562,7 +560,6 @@ impl MieSolver {
     /// (tested) checks the two routes against each other. `Q_back = |sum (2n+1)(-1)^n
     /// (a_n - b_n)|^2 / x^2` and `g Q_sca = 4/x^2 [sum n(n+2)/(n+1) Re(a_n a*_{n+1} +
     /// b_n b*_{n+1}) + sum (2n+1)/(n(n+1)) Re(a_n b*_n)]` (Bohren & Huffman 4.82, 4.92).
-    #[inline(never)]
     fn sum(&mut self, m: Complex64, x: f64, n_terms: usize, stop_from: usize) {
         if self.weights.len() < n_terms {
             let start = self.weights.len();
