@@ -8,7 +8,12 @@ mod cli;
 
 /// Microstructure to appearance: Lorenz-Mie media, microfacet BRDFs and a path tracer.
 #[derive(Parser)]
-#[command(name = "microscatter", version, about, long_about = None)]
+#[command(
+    name = "microscatter",
+    version,
+    about = "Microstructure to appearance: Lorenz-Mie media, microfacet BRDFs and a path tracer",
+    long_about = None
+)]
 struct Args {
     #[command(subcommand)]
     command: Command,
