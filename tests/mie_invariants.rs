@@ -277,6 +277,45 @@ fn fixed_terms_far_above_x_are_finite() {
     }
 }
 
+/// A truncated series has the same leading coefficients as the full one: Terms::Fixed(n)
+/// for n around floor(x) (where psi_n changes method) and near m = 1 (Delta path)
+/// reproduces the default's a_k, b_k for k <= n (to 1e-12 relative of the largest).
+#[test]
+fn truncated_series_keep_their_coefficients() {
+    let mut solver = MieSolver::new();
+    for (m, x) in [
+        (c(1.5, 0.01), 10.0),
+        (c(1.5, 0.01), 1000.0),
+        (c(1.0005, 0.0), 50.0),
+        (c(0.75, 0.0), 37.5),
+    ] {
+        let full = mie(m, x).unwrap();
+        let scale = full
+            .coefficients()
+            .map(|(a, b)| a.norm().max(b.norm()))
+            .fold(0.0, f64::max);
+        let fl = x.floor() as usize;
+        for n in [fl.saturating_sub(20).max(1), fl - 1, fl, fl + 1, fl + 5] {
+            let fixed = SeriesOptions {
+                terms: Terms::Fixed(n),
+                ..Default::default()
+            };
+            let part = solver.solve_with(m, x, fixed).unwrap();
+            assert_eq!(part.n_terms(), n);
+            for k in 1..=n {
+                let (da, db) = (
+                    (part.a(k) - full.a(k)).norm(),
+                    (part.b(k) - full.b(k)).norm(),
+                );
+                assert!(
+                    da.max(db) <= 1e-12 * scale,
+                    "m={m} x={x} N={n} k={k}: {da:e} {db:e}"
+                );
+            }
+        }
+    }
+}
+
 /// Convergence in the number of terms: 40 terms beyond the adaptive default change
 /// Q_ext, Q_sca and g by less than 1e-14 relative (the default stops when terms are
 /// below 1e-17 of the sum; the longer sum also starts the real D_n(x) recurrence at a

@@ -203,6 +203,10 @@ pub struct MieSolver {
     ratio_x_lo: usize,
     /// `Delta_n = R_n(x) - R_n(mx)`, `n = 1..=N`, when `m` is near 1.
     delta: Vec<Complex64>,
+    /// Near m = 1, for the oscillatory orders `n <= n_w`: `psi_n(mx)` (`n = 0..=n_w+1`)
+    /// and `W_n = psi_{n+1}(x) psi_n(mx) - psi_n(x) psi_{n+1}(mx)` (`n = 0..=n_w`).
+    psi_mx: Vec<Complex64>,
+    cross: Vec<Complex64>,
     /// `psi_n(x)`, `chi_n(x)` for `n = 0..=N+1`.
     psi: Vec<f64>,
     chi: Vec<f64>,
@@ -223,6 +227,9 @@ struct CoefficientInputs<'a> {
     rm: &'a [Complex64],
     /// `Delta_n` when near 1 (unused otherwise).
     delta: &'a [Complex64],
+    /// Near 1: `psi_n(mx)` and `W_n` for `n <= n_w` (empty otherwise).
+    psi_mx: &'a [Complex64],
+    cross: &'a [Complex64],
     psi: &'a [f64],
     chi: &'a [f64],
 }
@@ -258,9 +265,22 @@ fn coefficient_loop<const NEAR_ONE: bool>(inp: &CoefficientInputs, out: Coeffici
         let (p0, p1, c0, c1) = (psi[i + 1], psi[i + 2], chi[i + 1], chi[i + 2]);
         // Q = u chi_n + chi_{n+1}; P = u psi_n + psi_{n+1}, or near m = 1 the same
         // from Delta_n.
-        let (qa_re, qa_im) = (ua.re * c0 + c1, ua.im * c0);
-        let (qb_re, qb_im) = (ub.re * c0 + c1, ub.im * c0);
-        let (pa_re, pa_im, pb_re, pb_im) = if NEAR_ONE {
+        let (mut qa_re, mut qa_im) = (ua.re * c0 + c1, ua.im * c0);
+        let (mut qb_re, mut qb_im) = (ub.re * c0 + c1, ub.im * c0);
+        let (pa_re, pa_im, pb_re, pb_im) = if NEAR_ONE && i + 1 < inp.psi_mx.len().saturating_sub(1)
+        {
+            // Oscillatory orders near m = 1: P and Q multiplied by psi_n(mx) (a common
+            // factor of numerator and denominator), which takes the poles of R_n(x) and
+            // R_n(mx) out: psi_n(x) Delta_n psi_n(mx) = W_n, summed without cancellation.
+            let (s0, s1) = (inp.psi_mx[i + 1], inp.psi_mx[i + 2]);
+            let w = inp.cross[i + 1];
+            let pa = s0 * (contrast * n1 * p0) + w + s1 * (m_1_over_m * p0);
+            let pb = w - s1 * (m_1 * p0);
+            let qa = s0 * (contrast * n1 * c0 + c1) - s1 * (inv_m * c0);
+            let qb = s0 * c1 - s1 * (m * c0);
+            (qa_re, qa_im, qb_re, qb_im) = (qa.re, qa.im, qb.re, qb.im);
+            (pa.re, pa.im, pb.re, pb.im)
+        } else if NEAR_ONE {
             let wa = contrast * n1 + delta[i] + r * m_1_over_m;
             let wb = delta[i] - m_1 * r;
             (wa.re * p0, wa.im * p0, wb.re * p0, wb.im * p0)
@@ -364,9 +384,11 @@ impl MieSolver {
     /// `chi_n` is the dominant solution of `f_{n+1} = (2n+1)/x f_n - f_{n-1}` and the
     /// upward recurrence is stable for it. `psi_n` uses the same recurrence while
     /// `n <= x`, where it oscillates and the recurrence is stable; above the turning
-    /// point `psi_n` is the minimal solution, the recurrence would lose every digit for
-    /// small `x`, and `psi_{n} = psi_{n-1} R_{n-1}(x)` with `R_k` from the downward
-    /// recurrence is used instead.
+    /// point `psi_n` is the minimal solution and the upward recurrence would lose every
+    /// digit for small `x`. There it comes from Miller's downward recurrence started by
+    /// the continued fraction and normalised to the upward value at `n_osc = floor(x)`
+    /// (past the last zero of `psi_n(x)` in `n`, so never near 0), or, near `m = 1` and
+    /// with extra terms, from `psi_n = psi_{n-1} R_{n-1}(x)`.
     ///
     /// Returns the number of orders usable: fewer than asked only when `chi_n` exceeds
     /// 1e60 (possible only with [`Terms::Fixed`] far above `x`), where `a_n` and `b_n`
@@ -379,7 +401,7 @@ impl MieSolver {
         // below could overflow: psi_n then comes from the ratios. Otherwise psi_n above
         // the turning point comes from Miller's downward recurrence, normalised to the
         // upward value at n_osc, with no division on the serial chain.
-        let use_ratios = near_one || n_terms > max_terms(x);
+        let use_ratios = near_one || n_terms > max_terms(x) || n_osc >= n_terms;
         let lo = if near_one { 0 } else { n_osc };
         self.ratio_x_lo = lo;
         if use_ratios {
@@ -430,7 +452,7 @@ impl MieSolver {
         } else {
             // psi~_{N+1} = 1, psi~_N = psi_N / psi_{N+1} (continued fraction), then
             // psi~_{k-1} = (2k+1)/x psi~_k - psi~_{k+1} down to n_osc. The growth from N to
-            // n_osc is below 1e40 over the accepted domain (it is what makes a_N ~ 1e-17).
+            // n_osc is below ~1e50 over the accepted domain (measured: 1e49 at x = 1e-9).
             let (mut hi, mut lo_val) = (1.0, logderiv::psi_ratio_real(n_terms + 1, x));
             psi[n_terms + 1] = hi;
             psi[n_terms] = lo_val;
@@ -463,11 +485,40 @@ impl MieSolver {
     ///
     /// where `1 - m` is exact. Every term is proportional to `m - 1`, so no digits are
     /// lost however close `m` is to 1 (the plain difference `R_n(x) - R_n(mx)` would
-    /// lose `1/|m-1|`). The start `Delta_N = R_N(x) - R_N(mx)` carries that loss, but
+    /// lose `1/|m-1|`). `psi_n(x) Delta_n` has poles where `psi_n(x) = 0`, so for the
+    /// oscillatory orders `n <= min(x, |mx|)` the coefficients use the pole-free cross
+    /// products `W_n = psi_n(x) psi_n(mx) Delta_n` instead (computed here too).
+    /// The start `Delta_N = R_N(x) - R_N(mx)` carries the `1/|m-1|` loss, but
     /// for `m` near 1 order `N` lies above the turning point `|mx| ~ x`, where the
     /// recurrence damps a start error by the square of `psi_N / psi_n`, which is below
     /// 1e-17 by the choice of `N`.
     fn near_one(&mut self, m: Complex64, x: f64, n_terms: usize) {
+        // Oscillatory orders n <= n_w: psi_n(mx) by upward recurrence (stable below the
+        // turning point |mx|, and |Im mx| < 1e-3 x here) and the cross products
+        // W_n = psi_{n+1}(x) psi_n(mx) - psi_n(x) psi_{n+1}(mx) by
+        // W_n = W_{n-1} + (2n+1)(m-1)/(mx) psi_n(x) psi_n(mx), W_{-1} = sin((1-m)x):
+        // every term proportional to m - 1, and no division by psi_n, so no poles.
+        let z = m * x;
+        let n_w = (x.min(z.norm()).floor() as usize).min(n_terms);
+        self.psi_mx.clear();
+        self.cross.clear();
+        if n_w >= 1 {
+            let inv_z = logderiv::recip(z);
+            let (sz, cz) = (z.sin(), z.cos());
+            self.psi_mx.push(sz);
+            let (mut prev2, mut prev1) = (cz, sz);
+            for n in 1..=n_w + 1 {
+                let next = inv_z * (2 * n - 1) as f64 * prev1 - prev2;
+                self.psi_mx.push(next);
+                (prev2, prev1) = (prev1, next);
+            }
+            let step = (m - 1.0) * inv_z;
+            let mut w = ((1.0 - m) * x).sin();
+            for n in 0..=n_w {
+                w += step * (2 * n + 1) as f64 * self.psi[n] * self.psi_mx[n];
+                self.cross.push(w);
+            }
+        }
         let lo = self.ratio_x_lo;
         let rx = |n: usize| self.ratio_x[n - lo];
         let rm = &self.ratio_mx[..n_terms];
@@ -528,6 +579,8 @@ impl MieSolver {
             inv_m,
             contrast,
             rm: &self.ratio_mx[..n_terms],
+            psi_mx: if near_one { &self.psi_mx[..] } else { &[] },
+            cross: if near_one { &self.cross[..] } else { &[] },
             delta: if near_one {
                 &self.delta[..n_terms]
             } else {

@@ -689,6 +689,12 @@ def build_cases():
         for x in (0.5, 10, 1000):
             add("near_one_m%s_x%s" % (m_name(mre, mim), fmt_num(x)),
                 "m within 1e-8 of 1", "near_one", mre, mim, x)
+    # m near 1 with x at zeros of psi_1(x) = sin x / x - cos x (tan x = x): where
+    # R_1(x) has a pole, so a near-one method that divides by psi_n(x) fails.
+    for mre, mim, x in ((1.0005, 0.0, 4.493409457909064), (1.0, 1e-9, 4.493409457909064),
+                        (1.0000001, 0.0, 7.72525183693771), (1.0, 1e-7, 10.904121659428899)):
+        add("near_one_m%s_x%s_psi1_zero" % (m_name(mre, mim), fmt_num(x)),
+            "m near 1 at a zero of psi_1(x)", "near_one", mre, mim, x)
     # m below 1.
     for mre, mim in ((0.01, 0.0), (0.01, 0.5), (0.5, 0.0), (0.9, 0.0),
                      (0.75, 0.2)):
