@@ -24,7 +24,7 @@
 //!   functions at x and m x and lose about 3e-16/|m - 1|; below that they come from the
 //!   recurrence for Delta_n = R_n(x) - R_n(mx), which loses nothing to m - 1 (Q's within
 //!   4.4e-14 at |m - 1| = 1e-12, also at zeros of psi_1(x)) but accumulates ~x eps
-//!   (measured at x = 1000: Q_ext 4.4e-14, Q_back 5.1e-11, S 5.9e-12). The tolerances
+//!   (measured at x = 1000: Q_ext 1.9e-14, Q_back 5.1e-11, S 6.9e-12). The tolerances
 //!   above gain 3e-16/max(|m-1|, 1e-3) (x10 for Q_back), and 1e-15 x (Q's), 1e-13 x
 //!   (Q_back), 2e-15 x (S).
 
