@@ -41,11 +41,6 @@ pub fn continued_fraction(n: usize, z: Complex64) -> (Complex64, usize) {
     continued_fraction_limited(n, z, CF_MAX_TERMS).expect("continued fraction converges")
 }
 
-/// `D_n(z)` from the continued fraction (for tests and one-off values).
-pub fn log_derivative(n: usize, z: Complex64) -> Complex64 {
-    continued_fraction(n, z).0 - recip(z) * n as f64
-}
-
 /// The continued fraction with a limit on partial denominators: `None` if it has not
 /// converged within `limit`.
 ///

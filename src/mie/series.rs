@@ -250,7 +250,12 @@ fn coefficient_loop<const NEAR_ONE: bool>(inp: &CoefficientInputs, out: Coeffici
     let (m_1, m_1_over_m) = (m - 1.0, (m - 1.0) * inv_m);
     let (rm, delta, psi, chi) = (
         inp.rm,
-        &inp.delta[..n_terms],
+        // Delta_n exists only near m = 1 (the branch is resolved at compile time).
+        if NEAR_ONE {
+            &inp.delta[..n_terms]
+        } else {
+            &[][..]
+        },
         &inp.psi[..n_terms + 2],
         &inp.chi[..n_terms + 2],
     );
@@ -584,7 +589,7 @@ impl MieSolver {
             delta: if near_one {
                 &self.delta[..n_terms]
             } else {
-                &self.ratio_mx[..n_terms]
+                &[]
             },
             psi: &self.psi[..n_terms + 2],
             chi: &self.chi[..n_terms + 2],

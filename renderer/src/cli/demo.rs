@@ -88,7 +88,7 @@ pub fn run(args: DemoArgs) -> CliResult {
 
     // 3. Charts.
     println!("3. Charts:");
-    for path in write_charts(Which::All, &args.out, args.quick)? {
+    for path in write_charts(Which::All, &args.out, args.quick, &set)? {
         println!("   wrote {}", path.display());
     }
     println!("\ndone in {:.1} s", start.elapsed().as_secs_f64());

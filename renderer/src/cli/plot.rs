@@ -38,7 +38,7 @@ pub struct PlotArgs {
 }
 
 pub fn run(args: PlotArgs) -> CliResult {
-    write_charts(args.which, &args.out, args.quick).map(|written| {
+    write_charts(args.which, &args.out, args.quick, &reference_set()).map(|written| {
         for path in written {
             println!("wrote {}", path.display());
         }
@@ -46,14 +46,18 @@ pub fn run(args: PlotArgs) -> CliResult {
 }
 
 /// Write the chosen charts into `out`; returns the files written.
-pub fn write_charts(which: Which, out: &Path, quick: bool) -> Result<Vec<PathBuf>, String> {
+pub fn write_charts(
+    which: Which,
+    out: &Path,
+    quick: bool,
+    set: &ReferenceSet,
+) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(out)
         .map_err(|e| format!("creating output directory {}: {e}", out.display()))?;
-    let set = reference_set();
     let mut written = Vec::new();
     if matches!(which, Which::MieConvergence | Which::All) {
-        written.extend(mie_convergence_chart(&set, out)?);
-        written.extend(mie_speed_accuracy_chart(&set, out, quick)?);
+        written.extend(mie_convergence_chart(set, out)?);
+        written.extend(mie_speed_accuracy_chart(set, out, quick)?);
     }
     if matches!(which, Which::MiePhase | Which::All) {
         written.extend(mie_phase_chart(out)?);
