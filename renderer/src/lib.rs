@@ -15,6 +15,7 @@ pub mod geometry;
 pub mod integrators;
 pub mod lights;
 pub mod materials;
+pub mod media;
 pub mod render;
 pub mod scene;
 pub mod spectrum;

@@ -20,8 +20,10 @@ use microscatter::sampling::Pcg32;
 use rayon::prelude::*;
 
 use crate::film::{Film, PixelBounds};
-use crate::integrators::{path, PathStats};
+use crate::geometry::Ray;
+use crate::integrators::{path, volpath, volpath_reference, PathStats};
 use crate::scene::{IntegratorDescription, PathSettings, Scene};
+use crate::spectrum::Spectrum;
 
 /// Tile edge in pixels.
 pub const TILE_SIZE: u32 = 16;
@@ -100,16 +102,17 @@ fn tiles(width: u32, height: u32) -> Vec<PixelBounds> {
     out
 }
 
+/// An integrator's estimator of the radiance along a camera ray.
+type Estimator = fn(&Scene, &PathSettings, Ray, &mut Pcg32, &mut PathStats) -> Spectrum;
+
 /// Render `scene` on the current rayon thread pool.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput, RenderError> {
-    let path_settings: &PathSettings = match &scene.integrator {
-        IntegratorDescription::Path(s) => s,
-        other => {
-            return Err(RenderError(format!(
-                "integrator {:?} is not available yet in this build (use \"path\")",
-                other.name()
-            )))
+    let (estimator, path_settings): (Estimator, &PathSettings) = match &scene.integrator {
+        IntegratorDescription::Path(s) => (path::radiance, s),
+        IntegratorDescription::Volpath(s) | IntegratorDescription::Volpathmis(s) => {
+            (volpath::radiance, s)
         }
+        IntegratorDescription::VolpathReference(s) => (volpath_reference::radiance, s),
     };
     if settings.spp == 0 {
         return Err(RenderError("spp: 0 must be at least 1".into()));
@@ -157,7 +160,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput, 
                         let ray = scene
                             .camera
                             .generate_ray(x as f64 + jx, y as f64 + jy, lens);
-                        let l = path::radiance(scene, path_settings, ray, &mut rng, stats);
+                        let l = estimator(scene, path_settings, ray, &mut rng, stats);
                         film.add_sample(x, y, l.to_rgb());
                     }
                 }

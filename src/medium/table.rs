@@ -296,6 +296,53 @@ impl MediumTable {
             .map_err(|e| format!("phase function at {} nm: {e}", self.wavelengths_nm[i]))
     }
 
+    /// The phase function of each RGB band (red, green, blue), for RGB renderers: at
+    /// every angle node the band average of `sigma_s(lambda) p(lambda, theta)` divided
+    /// by the band average of `sigma_s` (the same band weights as [`RgbCoefficients`]).
+    /// This is the angular distribution of the light the band scatters, so its mean
+    /// cosine is `rgb.g` up to the interpolation of the table, and it is normalised
+    /// because every `p(lambda, .)` is.
+    pub fn rgb_phase_functions(&self) -> Result<[TabulatedPhase; 3], String> {
+        let w = &self.wavelengths_nm;
+        let rows = &self.phase.p_per_sr;
+        if rows.len() != w.len() || w.is_empty() {
+            return Err(format!(
+                "phase table has {} rows for {} wavelengths",
+                rows.len(),
+                w.len()
+            ));
+        }
+        let sigma_s = spectrum_to_rgb_bands(w, &self.sigma_s_per_mm);
+        let nodes = self.phase.theta_deg.len();
+        let mut bands = [vec![0.0; nodes], vec![0.0; nodes], vec![0.0; nodes]];
+        let mut column = vec![0.0; w.len()];
+        for j in 0..nodes {
+            for (i, row) in rows.iter().enumerate() {
+                let p = row.get(j).copied().ok_or_else(|| {
+                    format!(
+                        "phase row at {} nm has {} values for {nodes} angles",
+                        w[i],
+                        row.len()
+                    )
+                })?;
+                column[i] = self.sigma_s_per_mm[i] * p;
+            }
+            let band = spectrum_to_rgb_bands(w, &column);
+            for c in 0..3 {
+                bands[c][j] = if sigma_s[c] > 0.0 {
+                    band[c] / sigma_s[c]
+                } else {
+                    1.0 / (4.0 * std::f64::consts::PI)
+                };
+            }
+        }
+        let make = |c: usize| {
+            TabulatedPhase::new(&self.phase.theta_deg, &bands[c])
+                .map_err(|e| format!("phase function of RGB band {c}: {e}"))
+        };
+        Ok([make(0)?, make(1)?, make(2)?])
+    }
+
     /// Read a table, checking the schema version.
     pub fn from_json(text: &str) -> Result<MediumTable, String> {
         let value: serde_json::Value =

@@ -24,8 +24,10 @@ pub enum IntegratorName {
     Path,
     /// Volumetric path tracing.
     Volpath,
-    /// Volumetric path tracing with spectral MIS.
+    /// Volumetric path tracing with spectral MIS (the same as volpath here).
     Volpathmis,
+    /// The simple volumetric reference (no next-event estimation, no MIS).
+    VolpathReference,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -168,6 +170,7 @@ pub fn run(args: RenderArgs) -> CliResult {
             IntegratorName::Path => IntegratorDescription::Path(settings),
             IntegratorName::Volpath => IntegratorDescription::Volpath(settings),
             IntegratorName::Volpathmis => IntegratorDescription::Volpathmis(settings),
+            IntegratorName::VolpathReference => IntegratorDescription::VolpathReference(settings),
         };
     }
     if let Some(d) = args.max_depth {

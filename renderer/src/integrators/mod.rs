@@ -3,11 +3,15 @@
 //! | module | integrator | scene name |
 //! |--------|-----------|------------|
 //! | [`path`] | unidirectional path tracing, next-event estimation + MIS | `path` |
+//! | [`volpath`] | volumetric path tracing: spectral-MIS free flights, NEE through media + MIS | `volpath`, `volpathmis` |
+//! | [`volpath_reference`] | simple volumetric reference: delta tracking, no NEE | `volpath_reference` |
 //!
 //! Every integrator is a pure function of the scene, its settings, a ray and a random
 //! number stream, so a render is deterministic for a seed whatever the thread count
 //! ([`crate::render`]).
 
 pub mod path;
+pub mod volpath;
+pub mod volpath_reference;
 
 pub use path::{power_heuristic, PathStats};

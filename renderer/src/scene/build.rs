@@ -19,6 +19,7 @@ use crate::lights::{
     ConstantLight, DirectionalLight, Light, LightSampler, PointLight, SphereLight, TriangleLight,
 };
 use crate::materials::Material;
+use crate::media::Medium;
 use crate::spectrum::Spectrum;
 
 /// Material, emission and media of one mesh or sphere.
@@ -59,8 +60,9 @@ pub struct Scene {
     pub infinite_lights: Vec<usize>,
     /// The names of the media, by index.
     pub medium_names: Vec<String>,
-    /// The media as described (the volumetric integrators build them).
-    pub media: Vec<MediumDescription>,
+    /// The media, by index (what shapes' `interior`/`exterior` and the camera refer
+    /// to).
+    pub media: Vec<Medium>,
     /// The medium the camera is in.
     pub camera_medium: Option<u32>,
     /// Integrator and its settings.
@@ -105,7 +107,11 @@ impl Scene {
         }
 
         let medium_names: Vec<String> = desc.media.keys().cloned().collect();
-        let media: Vec<MediumDescription> = desc.media.values().cloned().collect();
+        let media: Vec<Medium> = desc
+            .media
+            .iter()
+            .map(|(name, m)| Medium::from_description(name, m, base_dir))
+            .collect::<Result<_, _>>()?;
         let medium = |field: &str, name: &Option<String>| -> Result<Option<u32>, SceneError> {
             match name {
                 None => Ok(None),
@@ -347,6 +353,38 @@ impl Scene {
     pub fn medium_interface(&self, hit: &SurfaceInteraction) -> (Option<u32>, Option<u32>) {
         let (b, _) = self.binding(hit.shape);
         (b.interior, b.exterior)
+    }
+
+    /// The medium a path is in after leaving the surface `hit` in direction `w`, if it
+    /// was in `current` before: a surface that names an interior or exterior medium is
+    /// a boundary (the interior is on the side opposite the geometric normal); any
+    /// other surface leaves the medium unchanged (Mitsuba's rule).
+    #[inline]
+    pub fn medium_after(
+        &self,
+        hit: &SurfaceInteraction,
+        w: DVec3,
+        current: Option<u32>,
+    ) -> Option<u32> {
+        let (b, _) = self.binding(hit.shape);
+        if b.interior.is_none() && b.exterior.is_none() {
+            current
+        } else if w.dot(hit.geometric_normal) > 0.0 {
+            b.exterior
+        } else {
+            b.interior
+        }
+    }
+
+    /// Whether any medium is present (surfaces, or the camera, inside one).
+    pub fn has_media(&self) -> bool {
+        !self.media.is_empty()
+            && (self.camera_medium.is_some()
+                || self
+                    .meshes
+                    .iter()
+                    .chain(&self.spheres)
+                    .any(|b| b.interior.is_some() || b.exterior.is_some()))
     }
 }
 

@@ -129,8 +129,12 @@ pub enum IntegratorDescription {
     Path(PathSettings),
     /// Volumetric path tracing (Mitsuba's `volpath`).
     Volpath(PathSettings),
-    /// Volumetric path tracing with spectral MIS (Mitsuba's `volpathmis`).
+    /// Volumetric path tracing with spectral MIS (Mitsuba's `volpathmis`; here the
+    /// same integrator as `volpath`, which always uses spectral MIS).
     Volpathmis(PathSettings),
+    /// The simple volumetric reference: no next-event estimation, no MIS, delta
+    /// tracking for every medium.
+    VolpathReference(PathSettings),
 }
 
 impl Default for IntegratorDescription {
@@ -145,7 +149,8 @@ impl IntegratorDescription {
         match self {
             IntegratorDescription::Path(s)
             | IntegratorDescription::Volpath(s)
-            | IntegratorDescription::Volpathmis(s) => s,
+            | IntegratorDescription::Volpathmis(s)
+            | IntegratorDescription::VolpathReference(s) => s,
         }
     }
     /// Mutable path settings.
@@ -153,7 +158,8 @@ impl IntegratorDescription {
         match self {
             IntegratorDescription::Path(s)
             | IntegratorDescription::Volpath(s)
-            | IntegratorDescription::Volpathmis(s) => s,
+            | IntegratorDescription::Volpathmis(s)
+            | IntegratorDescription::VolpathReference(s) => s,
         }
     }
     /// The scene-file name of the integrator.
@@ -162,6 +168,7 @@ impl IntegratorDescription {
             IntegratorDescription::Path(_) => "path",
             IntegratorDescription::Volpath(_) => "volpath",
             IntegratorDescription::Volpathmis(_) => "volpathmis",
+            IntegratorDescription::VolpathReference(_) => "volpath_reference",
         }
     }
 }
@@ -383,6 +390,76 @@ pub enum MediumDescription {
         /// The phase function. Default isotropic.
         #[serde(default)]
         phase: PhaseDescription,
+    },
+    /// The RGB coefficients and phase function of a table written by
+    /// `microscatter medium` (homogeneous).
+    Table {
+        /// The table, relative to the scene file. Required.
+        path: String,
+        /// The length of one scene unit in mm (the table's coefficients are per mm).
+        /// Required.
+        scene_unit_mm: f64,
+        /// Multiplies the coefficients: the number density of the particles relative to
+        /// the table's (e.g. a denser fog). Default 1.
+        #[serde(default = "default_scale")]
+        scale: f64,
+        /// `"tabulated"` (the band-averaged Mie phase function of the table, default) or
+        /// `"hg"` (Henyey-Greenstein with the table's `g` per channel).
+        #[serde(default)]
+        phase: TablePhase,
+    },
+    /// A density on a voxel grid in an axis-aligned box times constant coefficients
+    /// (Mitsuba's `heterogeneous` with a `gridvolume` density).
+    Grid {
+        /// The box's lower corner (scene units). Required.
+        min: [f64; 3],
+        /// The box's upper corner. Required.
+        max: [f64; 3],
+        /// The density samples, at the voxel centres. Required.
+        density: VolumeData,
+        /// Extinction coefficient per scene unit at density 1 (before `scale`).
+        /// Default 1.
+        #[serde(default = "default_one")]
+        sigma_t: ColorValue,
+        /// Single-scattering albedo in [0, 1]. Default 0.75.
+        #[serde(default = "default_medium_albedo")]
+        albedo: ColorValue,
+        /// Multiplies `sigma_t`. Default 1.
+        #[serde(default = "default_scale")]
+        scale: f64,
+        /// The phase function. Default isotropic.
+        #[serde(default)]
+        phase: PhaseDescription,
+    },
+}
+
+/// Which phase function a `table` medium uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TablePhase {
+    /// The table's Mie phase function, averaged over each RGB band.
+    #[default]
+    Tabulated,
+    /// Henyey-Greenstein with the table's mean cosine per band.
+    Hg,
+}
+
+/// Samples of a scalar field on a grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum VolumeData {
+    /// In the scene file: `resolution` `[nx, ny, nz]` and `nx ny nz` values, x fastest.
+    Inline {
+        /// Samples per axis.
+        resolution: [usize; 3],
+        /// The values, x fastest, then y, then z.
+        values: Vec<f32>,
+    },
+    /// A Mitsuba `.vol` file (version 3, float32, one channel), relative to the scene
+    /// file.
+    File {
+        /// The file.
+        path: String,
     },
 }
 
