@@ -10,6 +10,7 @@
 //! number stream, so a render is deterministic for a seed whatever the thread count
 //! ([`crate::render`]).
 
+pub mod equiangular;
 pub mod path;
 pub mod volpath;
 pub mod volpath_reference;

@@ -18,11 +18,22 @@
 //!    directional densities; emission found by phase/BSDF sampling is weighted the
 //!    other way, using the density of the direction that left the last scattering
 //!    vertex (null surfaces crossed since do not change it).
-//! 3. **Medium tracking.** Crossing a surface that is a medium boundary (it names an
+//! 3. **Equiangular sampling** (Kulla & Fajardo 2012) in optically thin homogeneous
+//!    media: along every segment inside such a medium a light point is drawn (from the
+//!    segment's origin) and a second scattering distance is drawn equiangularly towards
+//!    it ([`super::equiangular`]); its single-scattering contribution is added with the
+//!    power heuristic over the three ways the same (distance, light point) pair can be
+//!    produced: free flight + light sampling, free flight + phase sampling, equiangular
+//!    + light sampling. The densities are compared in the measure `dt dA(y)` (the
+//!    common `cos` at the light cancels). A medium is thin when its largest `sigma_t`
+//!    times the scene's diameter is below [`EQUIANGULAR_MAX_OPTICAL_SIZE`]; in dense
+//!    media free flights already find the light and the extra shadow ray would be
+//!    wasted. `"equiangular": false` in the integrator settings turns it off.
+//! 4. **Medium tracking.** Crossing a surface that is a medium boundary (it names an
 //!    interior or exterior medium) puts the path in the medium on the side it leaves
 //!    to ([`Scene::medium_after`]); other surfaces keep the current medium. The camera
 //!    starts in its `camera.medium`.
-//! 4. **Russian roulette** from segment `rr_depth` on continues with probability
+//! 5. **Russian roulette** from segment `rr_depth` on continues with probability
 //!    `q = min(1, max_c beta_c eta^2)`: only paths whose throughput has fallen below 1
 //!    are played, and a survivor's throughput is lifted back to 1. Mitsuba caps `q` at
 //!    0.95, which in a medium of albedo 0.9998 (whole milk) kills a path that still
@@ -39,15 +50,96 @@
 use glam::DVec3;
 use microscatter::sampling::{Frame, Pcg32};
 
+use super::equiangular::RaySpan;
 use super::path::{power_heuristic, PathStats};
 use crate::geometry::{Ray, RaySegment, SurfaceInteraction, SurfacePoint};
 use crate::lights::{Light, LightSample, LightTarget};
-use crate::media::MediumPhase;
+use crate::media::{Homogeneous, MediumKind, MediumPhase};
 use crate::scene::{LightSampling, PathSettings, Scene};
 use crate::spectrum::Spectrum;
 
 /// Null surfaces crossed in a row (by a path or a shadow ray) before it is given up.
 const MAX_NULL_CROSSINGS: u32 = 256;
+
+/// Homogeneous media whose largest extinction times the scene's diameter is below this
+/// get equiangular sampling (see the [module docs](self)).
+pub const EQUIANGULAR_MAX_OPTICAL_SIZE: f64 = 30.0;
+
+/// A medium vertex drawn by free flight on a span where equiangular sampling also
+/// runs: what the densities of the other strategies need.
+#[derive(Debug, Clone, Copy)]
+struct FreeFlightVertex {
+    /// The span the distance was drawn on (from its origin).
+    span: RaySpan,
+    /// The distance along it.
+    t: f64,
+    /// The free-flight density of `t`.
+    pdf: f64,
+}
+
+/// The light strategy's density at the light point `y` (unit normal `n`), in area
+/// measure, for a light sample drawn from `x`: `pdf_li(x -> y) |cos_y| / |y - x|^2`;
+/// 1 for point lights (a discrete choice, and the only way to reach them).
+#[inline]
+fn light_area_density(light: &Light, x: DVec3, y: DVec3, n: DVec3) -> f64 {
+    if light.is_delta() {
+        return 1.0;
+    }
+    let v = y - x;
+    let d2 = v.length_squared();
+    if !(d2 > 0.0) {
+        return 0.0;
+    }
+    let d = d2.sqrt();
+    light.pdf_li(x, v / d, None) * n.dot(v).abs() / (d2 * d)
+}
+
+/// The geometry factor `|cos_y| / |y - x|^2` that turns a solid-angle density at `x`
+/// into an area density at `y` (`1 / |y - x|^2` for point lights, which have no
+/// surface).
+#[inline]
+fn area_factor(light: &Light, x: DVec3, y: DVec3, n: DVec3) -> f64 {
+    let v = y - x;
+    let d2 = v.length_squared();
+    if light.is_delta() {
+        1.0 / d2
+    } else {
+        n.dot(v).abs() / (d2 * d2.sqrt())
+    }
+}
+
+/// The equiangular strategy's density (area measure at `y` times `dt`) for the light
+/// point `y` (normal `n`) of light `i` and distance `t` on `span`.
+#[inline]
+fn equiangular_density(scene: &Scene, i: usize, span: &RaySpan, y: DVec3, n: DVec3, t: f64) -> f64 {
+    let light = &scene.lights[i];
+    if light.is_infinite() {
+        return 0.0;
+    }
+    scene.light_sampler.pmf(i) * light_area_density(light, span.origin, y, n) * span.pdf(y, t)
+}
+
+/// The point a light sample lands on and the normal there (`None` for lights at
+/// infinity; point lights get an arbitrary normal, unused).
+#[inline]
+fn target_point(target: &LightTarget) -> Option<(DVec3, DVec3)> {
+    match target {
+        LightTarget::Surface(p) => Some((p.point, p.normal)),
+        LightTarget::Point(p) => Some((*p, DVec3::Z)),
+        LightTarget::Infinite => None,
+    }
+}
+
+/// Power heuristic of `a` against `b` and `c`.
+#[inline]
+fn power3(a: f64, b: f64, c: f64) -> f64 {
+    let d = a * a + b * b + c * c;
+    if d > 0.0 {
+        a * a / d
+    } else {
+        0.0
+    }
+}
 
 /// The continuation probability of Russian roulette for throughput `beta` (see the
 /// [module docs](self)): `min(1, max_c beta_c eta_scale)`.
@@ -127,12 +219,15 @@ fn transmittance(
 /// One light sample for the vertex `origin` (in `medium` on the side of the light),
 /// with `scattering(wi) -> (f, pdf)` the phase function or BSDF times cosine and its
 /// sampling density: the MIS-weighted contribution, not yet times the throughput.
+/// `free_flight` is set at medium vertices on spans where equiangular sampling runs
+/// too (three-way MIS).
 #[allow(clippy::too_many_arguments)]
 fn next_event(
     scene: &Scene,
     origin: Origin,
     medium_towards: impl Fn(DVec3) -> Option<u32>,
     scattering: impl Fn(DVec3) -> (Spectrum, f64),
+    free_flight: Option<&FreeFlightVertex>,
     rng: &mut Pcg32,
     stats: &mut PathStats,
 ) -> Spectrum {
@@ -158,12 +253,101 @@ fn next_event(
         return Spectrum::ZERO;
     }
     let p_light = pick * ls.pdf;
-    let w = if ls.is_delta {
-        1.0
-    } else {
-        power_heuristic(p_light, scatter_pdf)
+    let w = match (free_flight, target_point(&ls.target)) {
+        (Some(ff), Some((y, n))) => {
+            // Densities in dt dA(y).
+            let (a_light, a_phase) = if ls.is_delta {
+                (ff.pdf * pick, 0.0)
+            } else {
+                let g = area_factor(light, p, y, n);
+                (ff.pdf * p_light * g, ff.pdf * scatter_pdf * g)
+            };
+            let a_eq = equiangular_density(scene, i, &ff.span, y, n, ff.t);
+            power3(a_light, a_phase, a_eq)
+        }
+        _ if ls.is_delta => 1.0,
+        _ => power_heuristic(p_light, scatter_pdf),
     };
     f * ls.radiance * tr * (w / p_light)
+}
+
+/// The equiangular strategy on `span` inside the homogeneous medium `m` (index
+/// `medium`) for a path of throughput `beta` at the span's start: a light point, a
+/// distance towards it, the single-scattering contribution weighted against the two
+/// free-flight strategies, as (unweighted estimate, MIS weight). Not yet times `beta`.
+#[allow(clippy::too_many_arguments)]
+fn equiangular_event(
+    scene: &Scene,
+    m: &Homogeneous,
+    phase: &MediumPhase,
+    medium: Option<u32>,
+    span: &RaySpan,
+    beta: Spectrum,
+    rng: &mut Pcg32,
+    stats: &mut PathStats,
+) -> (Spectrum, f64) {
+    let none = (Spectrum::ZERO, 0.0);
+    let u_light = rng.next_f64();
+    let u = rng.next_2d();
+    let u_t = rng.next_f64();
+    let Some((i, pick)) = scene.light_sampler.sample(u_light) else {
+        return none;
+    };
+    let light = &scene.lights[i];
+    if light.is_infinite() {
+        return none;
+    }
+    let Some(ls) = light.sample_li(span.origin, u) else {
+        return none;
+    };
+    let Some((y, n)) = target_point(&ls.target) else {
+        return none;
+    };
+    let Some((t, eq_pdf)) = span.sample(y, u_t) else {
+        return none;
+    };
+    let x = span.origin + t * span.direction;
+    let v = y - x;
+    let d2 = v.length_squared();
+    if !(d2 > 0.0) {
+        return none;
+    }
+    let wi = v / d2.sqrt();
+    // What leaves y towards x: area lights by their emission there, point lights by
+    // their intensity (radiance at the span's origin times its squared distance).
+    let le = match ls.target {
+        LightTarget::Surface(sp) => light.emitted_radiance(sp.normal, -wi),
+        _ => ls.radiance * (y - span.origin).length_squared(),
+    };
+    if le.is_black() {
+        return none;
+    }
+    let cos = span.direction.dot(wi);
+    let f = phase.eval(cos);
+    let a_eq = pick * light_area_density(light, span.origin, y, n) * eq_pdf;
+    if !(a_eq > 0.0) {
+        return none;
+    }
+    let g = area_factor(light, x, y, n);
+    let ff_pdf = m.free_flight_pdf(t, beta);
+    let (a_light, a_phase) = if light.is_delta() {
+        (ff_pdf * pick, 0.0)
+    } else {
+        (
+            ff_pdf * pick * light_area_density(light, x, y, n),
+            ff_pdf * phase.pdf(cos) * g,
+        )
+    };
+    let w = power3(a_eq, a_light, a_phase);
+    let sample = LightSample { wi, ..ls };
+    let tr = transmittance(scene, Origin::Medium(x), &sample, medium, rng, stats);
+    if tr.is_black() {
+        return none;
+    }
+    (
+        m.transmittance(t) * m.sigma_s() * f * le * tr * (g / a_eq),
+        w,
+    )
 }
 
 /// The radiance arriving at the camera along `ray`: one sample of the volumetric
@@ -190,15 +374,38 @@ pub fn radiance(
     let mut prev_specular = true;
     let mut eta_scale = 1.0;
     let mut null_crossings = 0;
+    // Set when the last vertex was a free flight on an equiangular span.
+    let mut prev_free_flight: Option<FreeFlightVertex> = None;
+    let scene_size = scene.geometry.bounds().extent().length();
 
     loop {
         stats.rays += 1;
         let hit = scene.geometry.intersect(&ray, f64::INFINITY);
 
         // Free flight through the medium the ray is in.
-        if let Some(m) = medium {
-            let m = &scene.media[m as usize];
+        if let Some(index) = medium {
+            let m = &scene.media[index as usize];
             let t_max = hit.as_ref().map_or(f64::INFINITY, |h| h.t);
+            let beta_span = beta;
+            let span = match &m.kind {
+                MediumKind::Homogeneous(h)
+                    if nee
+                        && settings.equiangular
+                        && depth < max_depth
+                        && h.sigma_t().max_value() * scene_size < EQUIANGULAR_MAX_OPTICAL_SIZE =>
+                {
+                    let span = RaySpan {
+                        origin: ray.origin,
+                        direction: ray.direction,
+                        t_max,
+                    };
+                    let (l, w) =
+                        equiangular_event(scene, h, &m.phase, medium, &span, beta_span, rng, stats);
+                    radiance += beta_span * l * w;
+                    Some((span, h))
+                }
+                _ => None,
+            };
             let event = m.sample(&ray, t_max, beta, rng);
             beta *= event.weight;
             if beta.is_black() || !beta.is_finite() {
@@ -212,6 +419,11 @@ pub fn radiance(
                 let p = ray.at(t);
                 let phase: &MediumPhase = &m.phase;
                 let incident = ray.direction;
+                let free_flight = span.map(|(span, h)| FreeFlightVertex {
+                    span,
+                    t,
+                    pdf: h.free_flight_pdf(t, beta_span),
+                });
                 if nee {
                     radiance += beta
                         * next_event(
@@ -222,6 +434,7 @@ pub fn radiance(
                                 let c = incident.dot(wi);
                                 (phase.eval(c), phase.pdf(c))
                             },
+                            free_flight.as_ref(),
                             rng,
                             stats,
                         );
@@ -232,6 +445,7 @@ pub fn radiance(
                 prev_point = p;
                 prev_pdf = s.pdf;
                 prev_specular = false;
+                prev_free_flight = free_flight;
                 ray = Ray::new(p, s.direction);
                 depth += 1;
                 if depth > settings.rr_depth {
@@ -278,7 +492,15 @@ pub fn radiance(
                     } else {
                         let p_light = scene.light_sampler.pmf(i)
                             * light.pdf_li(prev_point, ray.direction, Some(&hit));
-                        power_heuristic(prev_pdf, p_light)
+                        match &prev_free_flight {
+                            Some(ff) => {
+                                let (y, n) = (hit.point, hit.geometric_normal);
+                                let g = area_factor(light, prev_point, y, n);
+                                let a_eq = equiangular_density(scene, i, &ff.span, y, n, ff.t);
+                                power3(ff.pdf * prev_pdf * g, ff.pdf * p_light * g, a_eq)
+                            }
+                            None => power_heuristic(prev_pdf, p_light),
+                        }
                     };
                     radiance += beta * le * w;
                 }
@@ -313,6 +535,7 @@ pub fn radiance(
                         let wi = frame.to_local(wi_world);
                         (material.eval(wo, wi) * wi.z.abs(), material.pdf(wo, wi))
                     },
+                    None,
                     rng,
                     stats,
                 );
@@ -331,6 +554,7 @@ pub fn radiance(
         prev_specular = s.lobe.is_specular();
         prev_pdf = s.pdf;
         prev_point = hit.point;
+        prev_free_flight = None;
         if s.lobe.is_transmission() {
             eta_scale *= s.eta * s.eta;
         }
@@ -362,5 +586,135 @@ mod tests {
         assert_eq!(roulette_probability(Spectrum::splat(0.3), 1.0), 0.3);
         assert_eq!(roulette_probability(Spectrum::splat(0.3), 4.0), 1.0);
         assert_eq!(roulette_probability(Spectrum::ZERO, 1.0), 0.0);
+    }
+}
+
+#[cfg(test)]
+mod equiangular_tests {
+    use super::*;
+    use crate::scene::parse_json;
+    use std::path::Path;
+
+    /// A unit-radiance square light (side 1, facing down) at z = 1 in an unbounded
+    /// isotropic medium, sigma_t = 0.5, albedo 1; the camera is in the medium.
+    fn scene() -> Scene {
+        let json = r#"{
+          "version": 1,
+          "camera": {"type": "perspective", "eye": [0, 0, -5], "look_at": [0, 0, 0],
+                     "width": 4, "height": 4, "medium": "fog"},
+          "integrator": {"type": "volpath", "max_depth": 2},
+          "materials": {"none": {"type": "null"}},
+          "media": {"fog": {"type": "homogeneous", "sigma_t": 0.5, "albedo": 1}},
+          "shapes": [{"type": "rectangle", "material": "none",
+                      "emitter": {"type": "area", "radiance": 1},
+                      "transform": [{"scale": [0.5, 0.5, 1]},
+                                    {"rotate": {"axis": [1, 0, 0], "angle_deg": 180}},
+                                    {"translate": [0, 0, 1]}]}]
+        }"#;
+        Scene::build(&parse_json(json).unwrap(), Path::new(".")).unwrap()
+    }
+
+    /// Single scattering along a span by quadrature: int T sigma_s p int Le T' dw dt.
+    fn quadrature(span: &RaySpan, sigma: f64) -> f64 {
+        let (nt, ny) = (400, 40);
+        let mut sum = 0.0;
+        let dt = span.t_max / nt as f64;
+        let da = 1.0 / (ny * ny) as f64;
+        for i in 0..nt {
+            let t = (i as f64 + 0.5) * dt;
+            let x = span.origin + t * span.direction;
+            let mut inner = 0.0;
+            for a in 0..ny {
+                for b in 0..ny {
+                    let y = DVec3::new(
+                        -0.5 + (a as f64 + 0.5) / ny as f64,
+                        -0.5 + (b as f64 + 0.5) / ny as f64,
+                        1.0,
+                    );
+                    let v = y - x;
+                    let d2 = v.length_squared();
+                    let d = d2.sqrt();
+                    let cos_y = v.z / d;
+                    inner += (-sigma * d).exp() * cos_y / d2 * da;
+                }
+            }
+            sum += (-sigma * t).exp() * sigma * inner / (4.0 * std::f64::consts::PI) * dt;
+        }
+        sum
+    }
+
+    #[test]
+    fn equiangular_single_scattering_matches_quadrature() {
+        let scene = scene();
+        let m = &scene.media[0];
+        let MediumKind::Homogeneous(h) = &m.kind else {
+            unreachable!()
+        };
+        let span = RaySpan {
+            origin: DVec3::new(-2.0, 0.3, 0.0),
+            direction: DVec3::X,
+            t_max: 4.0,
+        };
+        let exact = quadrature(&span, 0.5);
+        let mut rng = Pcg32::new(5, 6);
+        let mut stats = PathStats::default();
+        let n = 200_000;
+        let mut sum = 0.0;
+        let mut sum2 = 0.0;
+        for _ in 0..n {
+            // The estimator without its MIS weight: w = 1 would need the weights
+            // turned off; instead sum B's weighted estimate and A's, C's below.
+            let v = equiangular_event(
+                &scene,
+                h,
+                &m.phase,
+                Some(0),
+                &span,
+                Spectrum::ONE,
+                &mut rng,
+                &mut stats,
+            )
+            .0[0];
+            sum += v;
+            sum2 += v * v;
+        }
+        let mean = sum / n as f64;
+        let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+        // Strategy A by hand: free flight, then a light sample, no MIS.
+        let (mut sum_a, mut sum_a2) = (0.0, 0.0);
+        for _ in 0..n {
+            let e = h.sample(span.t_max, Spectrum::ONE, &mut rng);
+            let Some(t) = e.scatter else { continue };
+            let x = span.origin + t * span.direction;
+            let Some((i, pick)) = scene.light_sampler.sample(rng.next_f64()) else {
+                continue;
+            };
+            let Some(ls) = scene.lights[i].sample_li(x, rng.next_2d()) else {
+                continue;
+            };
+            let tr = transmittance(
+                &scene,
+                Origin::Medium(x),
+                &ls,
+                Some(0),
+                &mut rng,
+                &mut stats,
+            );
+            let v = (e.weight * m.phase.eval(span.direction.dot(ls.wi)) * ls.radiance * tr)[0]
+                / (pick * ls.pdf);
+            sum_a += v;
+            sum_a2 += v * v;
+        }
+        let mean_a = sum_a / n as f64;
+        let se_a = ((sum_a2 / n as f64 - mean_a * mean_a) / n as f64).sqrt();
+        // Both estimators of the same integral within 5 standard errors of the
+        // quadrature (midpoint rules of 400 x 40 x 40 nodes on a smooth integrand:
+        // error ~1e-4 relative, added to the bound).
+        for (name, m, e) in [("equiangular", mean, se), ("free flight", mean_a, se_a)] {
+            assert!(
+                (m - exact).abs() < 5.0 * e + 1e-4 * exact,
+                "{name}: {m} +- {e} vs quadrature {exact}"
+            );
+        }
     }
 }

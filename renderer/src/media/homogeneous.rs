@@ -64,6 +64,16 @@ impl Homogeneous {
         (self.sigma_t * -t).exp()
     }
 
+    /// The density with which [`Homogeneous::sample`] draws a scattering distance `t`
+    /// for a path of throughput `beta`: `sum_k w_k sigma_t,k e^{-sigma_t,k t}`.
+    #[inline]
+    pub fn free_flight_pdf(&self, t: f64, beta: Spectrum) -> f64 {
+        dot(
+            channel_probabilities(beta),
+            self.sigma_t * self.transmittance(t),
+        )
+    }
+
     /// Sample where light travelling up to `t_max` (possibly infinite) interacts, for a
     /// path of throughput `beta` (see the [module docs](self)).
     pub fn sample(&self, t_max: f64, beta: Spectrum, rng: &mut Pcg32) -> MediumEvent {

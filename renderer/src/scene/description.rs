@@ -192,6 +192,15 @@ pub struct PathSettings {
     /// `"mis"`.
     #[serde(default)]
     pub sampling: LightSampling,
+    /// Volumetric integrators: also sample scattering distances equiangularly towards
+    /// lights in optically thin homogeneous media (Kulla & Fajardo 2012), combined with
+    /// free-flight sampling by MIS. Default true.
+    #[serde(default = "default_true")]
+    pub equiangular: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 fn default_max_depth() -> i32 {
@@ -208,6 +217,7 @@ impl Default for PathSettings {
             rr_depth: default_rr_depth(),
             hide_emitters: false,
             sampling: LightSampling::default(),
+            equiangular: true,
         }
     }
 }
