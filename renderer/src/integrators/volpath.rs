@@ -376,6 +376,10 @@ pub fn radiance(
     let mut null_crossings = 0;
     // Set when the last vertex was a free flight on an equiangular span.
     let mut prev_free_flight: Option<FreeFlightVertex> = None;
+    // Path-level spectral MIS in dense homogeneous media: the hero channel and the
+    // channels' density ratios (mean 1), see `Homogeneous::sample_hero`.
+    let hero = ((rng.next_f64() * 3.0) as usize).min(2);
+    let mut ratios = Spectrum::ONE;
     let scene_size = scene.geometry.bounds().extent().length();
 
     loop {
@@ -406,7 +410,12 @@ pub fn radiance(
                 }
                 _ => None,
             };
-            let event = m.sample(&ray, t_max, beta, rng);
+            let event = match &m.kind {
+                MediumKind::Homogeneous(h) if span.is_none() => {
+                    h.sample_hero(t_max, hero, &mut ratios, rng)
+                }
+                _ => m.sample(&ray, t_max, beta, rng),
+            };
             beta *= event.weight;
             if beta.is_black() || !beta.is_finite() {
                 break;

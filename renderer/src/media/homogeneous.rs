@@ -108,6 +108,56 @@ impl Homogeneous {
     }
 }
 
+impl Homogeneous {
+    /// Sample a free flight up to `t_max` from the path's hero channel `hero`, as one
+    /// step of path-level spectral MIS (the hero-wavelength estimator of Wilkie et al.
+    /// 2014, in pbrt-v4's ratio form): `r[k]` holds `p_k(path) / <p(path)>`, the
+    /// density the path so far would have had had channel `k` been the hero, over the
+    /// average over channels. The distance is drawn from the hero's exponential; `r` is
+    /// updated with this step's densities `p_k` (`sigma_t,k T_k` at a scattering event,
+    /// `T_k` when passing) and renormalised to mean 1, and the returned weight is
+    /// `f_c / <r p>`, `f_c` the step's contribution (`sigma_s,c T_c`, or `T_c`). The
+    /// product of the weights along a path is then `F_c(path) / <p(path)>`, which is at
+    /// most 3 times the albedo to the power of the number of events: colour noise stays
+    /// bounded however many events the path has (the per-event mixture of
+    /// [`Homogeneous::sample`] lets the channel ratios drift as a random walk, which
+    /// shows as colour confetti in dense chromatic media such as milk).
+    pub fn sample_hero(
+        &self,
+        t_max: f64,
+        hero: usize,
+        r: &mut Spectrum,
+        rng: &mut Pcg32,
+    ) -> MediumEvent {
+        let s = self.sigma_t[hero];
+        let u = rng.next_f64();
+        let t = if s > 0.0 {
+            -(1.0 - u).ln() / s
+        } else {
+            f64::INFINITY
+        };
+        let (scatter, f, p) = if t < t_max {
+            let tr = self.transmittance(t);
+            (Some(t), self.sigma_s * tr, self.sigma_t * tr)
+        } else {
+            let tr = self.transmittance(t_max);
+            (None, tr, tr)
+        };
+        let norm = (*r * p).average();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return MediumEvent {
+                scatter: None,
+                weight: Spectrum::ZERO,
+            };
+        }
+        *r = *r * p / norm;
+        MediumEvent {
+            scatter,
+            weight: f / norm,
+        }
+    }
+}
+
 /// Channel probabilities proportional to `beta` (absolute values), mixed with a 1 %
 /// uniform floor; uniform if `beta` is black.
 #[inline]
@@ -141,6 +191,48 @@ pub(crate) fn dot(w: [f64; 3], s: Spectrum) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hero_sampling_is_unbiased_per_channel_over_a_chain_of_events() {
+        // E[prod weights * 1{k events then pass}] over uniformly chosen heroes equals the
+        // exact per-channel path integral: for two flights in a row up to t_max, the
+        // probability-weighted mean of passing twice is T_c(t_max)^2.
+        let m = Homogeneous::new(Spectrum::rgb(0.3, 1.0, 2.5), Spectrum::rgb(0.05, 0.1, 0.4));
+        let mut rng = Pcg32::new(11, 12);
+        let n = 400_000;
+        let mut sum = Spectrum::ZERO;
+        let mut max_weight: f64 = 0.0;
+        for _ in 0..n {
+            let hero = ((rng.next_f64() * 3.0) as usize).min(2);
+            let mut r = Spectrum::ONE;
+            let mut w = Spectrum::ONE;
+            let mut passes = 0;
+            for _ in 0..2 {
+                let e = m.sample_hero(0.7, hero, &mut r, &mut rng);
+                w *= e.weight;
+                if e.scatter.is_none() {
+                    passes += 1;
+                }
+            }
+            max_weight = max_weight.max(w.max_value());
+            assert!((r.average() - 1.0).abs() < 1e-12);
+            if passes == 2 {
+                sum += w;
+            }
+        }
+        let mean = sum / n as f64;
+        let exact = m.transmittance(0.7) * m.transmittance(0.7);
+        for c in 0..3 {
+            assert!(
+                (mean[c] - exact[c]).abs() < 0.02 * exact[c],
+                "{c}: {} vs {}",
+                mean[c],
+                exact[c]
+            );
+        }
+        // Path-level MIS bounds every weight by 3 (times albedos <= 1).
+        assert!(max_weight <= 3.0 + 1e-9, "{max_weight}");
+    }
 
     #[test]
     fn grey_media_weigh_scattering_by_the_albedo() {
