@@ -67,7 +67,7 @@ def worker(job_path):
     scene = mi.load_file(job["scene"])
     results = []
     for depth in job["depths"]:
-        integrator = mi.load_dict({"type": "path", "max_depth": depth})
+        integrator = mi.load_dict({"type": job.get("integrator", "path"), "max_depth": depth})
         for spp, seeds, out in job["renders"][str(depth)]:
             timings = []
             for seed in seeds:
@@ -204,9 +204,9 @@ def build_ours():
     return exe, None
 
 
-def run_ours(exe, scene, spp, depth, out, threads, seed):
+def run_ours(exe, scene, spp, depth, out, threads, seed, integrator="path"):
     cmd = [exe, "render", scene, "--spp", str(spp), "--out", out, "--max-depth", str(depth), "--seed", str(seed),
-           "--quiet"]
+           "--integrator", integrator, "--quiet"]
     if threads:
         cmd += ["--threads", str(threads)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -277,6 +277,8 @@ def main():
     ap.add_argument("--ours-scene", default=None,
                     help="scene for microscatter (default: --scene; if that fails, the .json beside it)")
     ap.add_argument("--spp", default="16,64,256", help="comma-separated spp of the timed renders")
+    ap.add_argument("--integrator", default="path", choices=("path", "volpath", "volpathmis"),
+                    help="integrator, in both programs (default: path)")
     ap.add_argument("--depths", default="8,2", help="comma-separated max_depth values (Mitsuba's meaning)")
     ap.add_argument("--variants", default="scalar_rgb,llvm_ad_rgb", help="Mitsuba variants to time")
     ap.add_argument("--reference-spp", type=int, default=1024, help="total spp of each reference, rendered as two independent halves")
@@ -315,6 +317,7 @@ def main():
     summary = {
         "generator": "benches/mitsuba/side_by_side.py",
         "scene": os.path.relpath(scene, REPO),
+        "integrator": args.integrator,
         "width": width,
         "height": height,
         "machine": machine(),
@@ -351,7 +354,8 @@ def main():
                 str(d): [(s, seeds, [os.path.join(out_dir, f"mitsuba_{variant}_d{d}_spp{s}.exr")]) for s in spps]
                 for d in depths
             }
-            job = {"variant": variant, "tag": "timed", "scene": scene, "depths": depths, "renders": renders}
+            job = {"variant": variant, "tag": "timed", "scene": scene, "depths": depths, "renders": renders,
+                   "integrator": args.integrator}
             result, reason = run_worker(job, out_dir, not args.keep_kernel_cache)
             if result is None:
                 log(f"  {variant} FAILED ({reason}); continuing without it")
@@ -370,7 +374,8 @@ def main():
                           [os.path.join(out_dir, f"reference_d{d}_{k}.exr") for k in "ab"])]
                 for d in depths
             }
-            job = {"variant": variant, "tag": "reference", "scene": scene, "depths": depths, "renders": renders}
+            job = {"variant": variant, "tag": "reference", "scene": scene, "depths": depths, "renders": renders,
+                   "integrator": args.integrator}
             result, reason = run_worker(job, out_dir, not args.keep_kernel_cache)
             if result is None:
                 log(f"  reference with {variant} FAILED ({reason})")
@@ -419,7 +424,7 @@ def main():
                     for _ in range(args.ours_repeat):
                         t, err = None, None
                         for cand in list(candidates):
-                            t, err = run_ours(exe, cand, s, d, out, args.threads, TEST_SEED)
+                            t, err = run_ours(exe, cand, s, d, out, args.threads, TEST_SEED, args.integrator)
                             if t is not None:
                                 candidates = [cand]  # keep the scene that works
                                 break

@@ -37,7 +37,12 @@ fn pixels(scene: &Scene, spp: u32) -> Vec<[f64; 3]> {
 /// in camera, materials, light or depth would change the pixels).
 #[test]
 fn mitsuba_xml_cornell_box_renders_the_same_image_as_json() {
-    for stem in ["cornell_box", "cornell_box_empty", "cornell_box_spheres"] {
+    for stem in [
+        "cornell_box",
+        "cornell_box_empty",
+        "cornell_box_spheres",
+        "cornell_box_fog_hg",
+    ] {
         let json = load_description(&scene_path(&format!("{stem}.json"))).unwrap();
         let xml = load_description(&scene_path(&format!("{stem}.xml"))).unwrap();
         assert_eq!(json.description, xml.description, "{stem}");

@@ -155,29 +155,67 @@ pub fn run(args: DemoArgs) -> CliResult {
     {
         println!("   wrote {}", path.display());
     }
-    // 5. The path tracer on the Cornell box.
-    println!("\n5. Render: the Cornell box (renderer/scenes/cornell_box.json):");
-    let png = args.out.join("render_cornell_box.png");
-    let rendered = render_cornell_box(&png, args.quick)?;
-    println!("   {rendered}");
-    println!("   wrote {}", png.display());
+    // 5. The path tracers on the bundled scenes.
+    println!("\n5. Renders (renderer/scenes/):");
+    for job in RENDERS {
+        println!("   {} ({}.json):", job.what, job.scene);
+        let png = args.out.join(format!("render_{}.png", job.scene));
+        let rendered = render_scene(job, &png, args.quick)?;
+        println!("   {rendered}");
+        println!("   wrote {}", png.display());
+    }
     println!("\ndone in {:.1} s", start.elapsed().as_secs_f64());
     Ok(())
 }
 
-/// Render the bundled Cornell box into `png` (quick: 128 x 128 at 16 spp; else the
-/// scene's 512 x 512 at 256 spp) and describe the render in one line.
-fn render_cornell_box(png: &std::path::Path, quick: bool) -> Result<String, String> {
+/// A bundled scene `demo` renders, at the scene's resolution and `spp` (full) or at
+/// `quick_size` and `quick_spp`.
+struct RenderJob {
+    scene: &'static str,
+    what: &'static str,
+    spp: u32,
+    quick_size: (u32, u32),
+    quick_spp: u32,
+}
+
+const RENDERS: &[RenderJob] = &[
+    RenderJob {
+        scene: "cornell_box",
+        what: "the Cornell box, path tracing",
+        spp: 256,
+        quick_size: (128, 128),
+        quick_spp: 16,
+    },
+    RenderJob {
+        scene: "cornell_box_fog",
+        what: "the Cornell box in dense fog (Mie phase function of the fog table), volpath",
+        spp: 64,
+        quick_size: (96, 96),
+        quick_spp: 4,
+    },
+    RenderJob {
+        scene: "translucent",
+        what: "skim milk, whole milk and marble behind dielectric boundaries, volpath",
+        spp: 32,
+        quick_size: (64, 40),
+        quick_spp: 1,
+    },
+];
+
+/// Render a bundled scene into `png` and describe the render in one line.
+fn render_scene(job: &RenderJob, png: &std::path::Path, quick: bool) -> Result<String, String> {
     use microscatter_render::render::{render, RenderSettings};
     use microscatter_render::scene::{load_description, CameraDescription, Scene};
 
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell_box.json");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(format!("{}.json", job.scene));
     let loaded = load_description(&path).map_err(|e| e.to_string())?;
     let mut desc = loaded.description;
-    let spp = if quick { 16 } else { 256 };
+    let spp = if quick { job.quick_spp } else { job.spp };
     if quick {
         let CameraDescription::Perspective { width, height, .. } = &mut desc.camera;
-        (*width, *height) = (128, 128);
+        (*width, *height) = job.quick_size;
     }
     let scene = Scene::build(&desc, &loaded.base_dir).map_err(|e| e.to_string())?;
     let output = render(
@@ -193,10 +231,11 @@ fn render_cornell_box(png: &std::path::Path, quick: bool) -> Result<String, Stri
     output.film.write_png(png, 0.0)?;
     let b = output.film.bounds();
     Ok(format!(
-        "{}x{} at {} spp, max_depth {}: {:.1} s, {:.2} M paths/s on {} threads",
+        "{}x{} at {} spp, {} max_depth {}: {:.1} s, {:.3} M paths/s on {} threads",
         b.width,
         b.height,
         output.spp,
+        scene.integrator.name(),
         scene.integrator.settings().max_depth,
         output.seconds,
         output.paths_per_second() * 1e-6,
