@@ -314,7 +314,11 @@ impl MediumTable {
         }
         let sigma_s = spectrum_to_rgb_bands(w, &self.sigma_s_per_mm);
         let nodes = self.phase.theta_deg.len();
-        let mut bands = [vec![0.0; nodes], vec![0.0; nodes], vec![0.0; nodes]];
+        let mut bands = [
+            Vec::with_capacity(nodes),
+            Vec::with_capacity(nodes),
+            Vec::with_capacity(nodes),
+        ];
         let mut column = vec![0.0; w.len()];
         for j in 0..nodes {
             for (i, row) in rows.iter().enumerate() {
@@ -328,12 +332,12 @@ impl MediumTable {
                 column[i] = self.sigma_s_per_mm[i] * p;
             }
             let band = spectrum_to_rgb_bands(w, &column);
-            for c in 0..3 {
-                bands[c][j] = if sigma_s[c] > 0.0 {
+            for (c, values) in bands.iter_mut().enumerate() {
+                values.push(if sigma_s[c] > 0.0 {
                     band[c] / sigma_s[c]
                 } else {
                     1.0 / (4.0 * std::f64::consts::PI)
-                };
+                });
             }
         }
         let make = |c: usize| {

@@ -54,11 +54,11 @@ impl RaySpan {
     /// `None` if `y` lies (numerically) on the ray's line or the span is empty.
     pub fn sample(&self, y: DVec3, u: f64) -> Option<(f64, f64)> {
         let (delta, d) = self.foot(y);
-        if !(d > 1e-12 * (delta.abs() + 1.0)) || !(self.t_max > 0.0) {
+        if !(d > 1e-12 * (delta.abs() + 1.0) && self.t_max > 0.0) {
             return None;
         }
         let (a, b) = self.angles(delta, d);
-        if !(b > a) {
+        if a.is_nan() || b.is_nan() || b <= a {
             return None;
         }
         let theta = a + u * (b - a);
@@ -75,11 +75,11 @@ impl RaySpan {
             return 0.0;
         }
         let (delta, d) = self.foot(y);
-        if !(d > 1e-12 * (delta.abs() + 1.0)) {
+        if d.is_nan() || d <= 1e-12 * (delta.abs() + 1.0) {
             return 0.0;
         }
         let (a, b) = self.angles(delta, d);
-        if !(b > a) {
+        if a.is_nan() || b.is_nan() || b <= a {
             return 0.0;
         }
         let s = t - delta;

@@ -23,8 +23,8 @@
 //!    segment's origin) and a second scattering distance is drawn equiangularly towards
 //!    it ([`super::equiangular`]); its single-scattering contribution is added with the
 //!    power heuristic over the three ways the same (distance, light point) pair can be
-//!    produced: free flight + light sampling, free flight + phase sampling, equiangular
-//!    + light sampling. The densities are compared in the measure `dt dA(y)` (the
+//!    produced: free flight and light sampling, free flight and phase sampling,
+//!    equiangular and light sampling. The densities are compared in the measure `dt dA(y)` (the
 //!    common `cos` at the light cancels). A medium is thin when its largest `sigma_t`
 //!    times the scene's diameter is below [`EQUIANGULAR_MAX_OPTICAL_SIZE`]; in dense
 //!    media free flights already find the light and the extra shadow ray would be
@@ -87,7 +87,7 @@ fn light_area_density(light: &Light, x: DVec3, y: DVec3, n: DVec3) -> f64 {
     }
     let v = y - x;
     let d2 = v.length_squared();
-    if !(d2 > 0.0) {
+    if d2.is_nan() || d2 <= 0.0 {
         return 0.0;
     }
     let d = d2.sqrt();
@@ -241,7 +241,7 @@ fn next_event(
     let Some(ls) = light.sample_li(p, u) else {
         return Spectrum::ZERO;
     };
-    if !(ls.pdf > 0.0) || ls.radiance.is_black() {
+    if ls.pdf.is_nan() || ls.pdf <= 0.0 || ls.radiance.is_black() {
         return Spectrum::ZERO;
     }
     let (f, scatter_pdf) = scattering(ls.wi);
@@ -309,7 +309,7 @@ fn equiangular_event(
     let x = span.origin + t * span.direction;
     let v = y - x;
     let d2 = v.length_squared();
-    if !(d2 > 0.0) {
+    if d2.is_nan() || d2 <= 0.0 {
         return none;
     }
     let wi = v / d2.sqrt();
@@ -325,7 +325,7 @@ fn equiangular_event(
     let cos = span.direction.dot(wi);
     let f = phase.eval(cos);
     let a_eq = pick * light_area_density(light, span.origin, y, n) * eq_pdf;
-    if !(a_eq > 0.0) {
+    if a_eq.is_nan() || a_eq <= 0.0 {
         return none;
     }
     let g = area_factor(light, x, y, n);

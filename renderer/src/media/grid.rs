@@ -189,7 +189,8 @@ impl GridMedium {
             let sigma_n = (Spectrum::splat(self.majorant) - sigma_t).map(|v| v.max(0.0));
             let w = channel_probabilities(beta * weight);
             let (ws, wn) = (dot(w, sigma_s), dot(w, sigma_n));
-            if !(ws + wn > 0.0) {
+            let total = ws + wn;
+            if total.is_nan() || total <= 0.0 {
                 // Pure absorption at the majorant: the path ends.
                 return MediumEvent {
                     scatter: None,

@@ -164,7 +164,7 @@ impl Homogeneous {
 pub(crate) fn channel_probabilities(beta: Spectrum) -> [f64; 3] {
     let b = beta.0.map(f64::abs);
     let sum = b[0] + b[1] + b[2];
-    if !(sum > 0.0) || !sum.is_finite() {
+    if !(sum.is_finite() && sum > 0.0) {
         return [1.0 / 3.0; 3];
     }
     const FLOOR: f64 = 0.01;
