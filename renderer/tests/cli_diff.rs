@@ -108,3 +108,59 @@ fn images_of_different_sizes_are_refused() {
         std::fs::remove_file(p).unwrap();
     }
 }
+
+/// `--png` draws the block differences: a brighter half of the image turns red, the
+/// noise-only half stays (nearly) white, and an existing PNG that microscatter did not
+/// write is not replaced.
+#[test]
+fn the_difference_picture_is_red_where_a_is_brighter() {
+    let (a, b) = (temp("png-a.exr"), temp("png-b.exr"));
+    let mut film_a = Film::full(32, 16);
+    let mut film_b = Film::full(32, 16);
+    for y in 0..16 {
+        for x in 0..32 {
+            // A is 20 % brighter on the left half; both noise-free.
+            let va = if x < 16 { 0.6 } else { 0.5 };
+            film_a.add_sample(x, y, [va; 3]);
+            film_b.add_sample(x, y, [0.5; 3]);
+        }
+    }
+    film_a.write_exr(&a, &RenderInfo::default(), false).unwrap();
+    film_b.write_exr(&b, &RenderInfo::default(), false).unwrap();
+    let png = temp("diff.png");
+    let _ = std::fs::remove_file(&png);
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_microscatter"))
+            .args(["diff", &a.display().to_string(), &b.display().to_string()])
+            .args(["--png", &png.display().to_string()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--block", "4"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (32, 16));
+    let pixel = |x: usize, y: usize| {
+        let k = 3 * (y * 32 + x);
+        [buf[k], buf[k + 1], buf[k + 2]]
+    };
+    // +20 % at a range of 10 %: saturated red; no difference: white.
+    assert_eq!(pixel(2, 2), [255, 0, 0]);
+    assert_eq!(pixel(30, 10), [255, 255, 255]);
+    // A PNG not written by microscatter is not replaced.
+    std::fs::write(&png, b"not ours").unwrap();
+    let out = run(&[]);
+    assert!(!out.status.success());
+    assert_eq!(std::fs::read(&png).unwrap(), b"not ours");
+    for p in [a, b, png] {
+        let _ = std::fs::remove_file(p);
+    }
+}

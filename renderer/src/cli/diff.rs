@@ -42,9 +42,92 @@ pub struct DiffArgs {
     /// Write |A - B| per pixel to this OpenEXR file.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write a picture of the difference to this PNG: each block coloured by the
+    /// relative difference of its luminance, (A - B) / B, red where A is brighter, blue
+    /// where darker, full colour at +-`--png-range`; blocks whose difference is within
+    /// 2 standard errors (noise) are drawn faint.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// The relative difference drawn at full colour in `--png`.
+    #[arg(long, default_value_t = 0.1)]
+    png_range: f64,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// Luminance of linear sRGB.
+fn luminance(p: [f32; 3]) -> f64 {
+    0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
+}
+
+/// The `--png` picture: block relative luminance differences as a diverging colour map.
+fn write_difference_png(
+    path: &std::path::Path,
+    a: &RgbImage,
+    b: &RgbImage,
+    block: usize,
+    range: f64,
+) -> CliResult {
+    let (w, h) = (a.width, a.height);
+    let mut colour = vec![[255u8; 3]; w * h];
+    for by in 0..h.div_ceil(block) {
+        for bx in 0..w.div_ceil(block) {
+            let pixels: Vec<usize> = (by * block..((by + 1) * block).min(h))
+                .flat_map(|y| (bx * block..((bx + 1) * block).min(w)).map(move |x| y * w + x))
+                .collect();
+            let n = pixels.len() as f64;
+            let d: Vec<f64> = pixels
+                .iter()
+                .map(|&k| luminance(a.pixels[k]) - luminance(b.pixels[k]))
+                .collect();
+            let mean_d = d.iter().sum::<f64>() / n;
+            let mean_b = pixels.iter().map(|&k| luminance(b.pixels[k])).sum::<f64>() / n;
+            let var = if n > 1.0 {
+                d.iter().map(|v| (v - mean_d).powi(2)).sum::<f64>() / (n - 1.0) / n
+            } else {
+                0.0
+            };
+            let rel = if mean_b > 0.0 { mean_d / mean_b } else { 0.0 };
+            let t = (rel / range).clamp(-1.0, 1.0);
+            let significant = mean_d.abs() > 2.0 * var.sqrt();
+            let strength = if significant { t.abs() } else { 0.25 * t.abs() };
+            // White to red (A brighter) or to blue (A darker).
+            let fade = (255.0 * (1.0 - strength)).round() as u8;
+            let c = if t >= 0.0 {
+                [255, fade, fade]
+            } else {
+                [fade, fade, 255]
+            };
+            for k in pixels {
+                colour[k] = c;
+            }
+        }
+    }
+    let file =
+        std::fs::File::create(path).map_err(|e| format!("writing {}: {e}", path.display()))?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder
+        .add_text_chunk(
+            "Software".into(),
+            format!("microscatter {}", env!("CARGO_PKG_VERSION")),
+        )
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    encoder
+        .add_text_chunk(
+            "Description".into(),
+            format!("(A - B) / B of block luminance, full colour at +-{range}; red: A brighter"),
+        )
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    let mut writer = encoder
+        .write_header()
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    writer
+        .write_image_data(&colour.concat())
+        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    Ok(())
 }
 
 /// The comparison of one channel.
@@ -209,6 +292,14 @@ pub fn run(args: DiffArgs) -> CliResult {
             ..Default::default()
         };
         film.write_exr(path, &info, false)?;
+        eprintln!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.png {
+        if !(args.png_range > 0.0 && args.png_range.is_finite()) {
+            return Err(format!("--png-range {}: must be positive", args.png_range));
+        }
+        super::medium::check_overwrite(path, false)?;
+        write_difference_png(path, &a, &b, args.block, args.png_range)?;
         eprintln!("wrote {}", path.display());
     }
     let report = Report {

@@ -34,13 +34,16 @@
 //!    to ([`Scene::medium_after`]); other surfaces keep the current medium. The camera
 //!    starts in its `camera.medium`.
 //! 5. **Russian roulette** from segment `rr_depth` on continues with probability
-//!    `q = min(1, max_c beta_c eta^2)`: only paths whose throughput has fallen below 1
-//!    are played, and a survivor's throughput is lifted back to 1. Mitsuba caps `q` at
+//!    `q = min(1, mean_c beta_c eta^2)`: only paths whose mean throughput has fallen
+//!    below 1 are played, and a survivor's is lifted back to 1. The mean, not the
+//!    maximum: under path-level spectral MIS a path's energy gathers in its hero channel
+//!    (up to 3 there, near 0 elsewhere), and the maximum would keep such paths alive for
+//!    thousands of events more than they are worth. Mitsuba caps `q` at
 //!    0.95, which in a medium of albedo 0.9998 (whole milk) kills a path that still
 //!    carries almost all of its energy with probability 5 % per event, and divides the
 //!    survivors by `0.95^n`: after 100 events a weight of 170 on a path that survived
-//!    with probability 0.6 %, i.e. fireflies. Without the cap the weight of a surviving
-//!    path never exceeds 1 (times its colour ratio), and paths end at the rate the
+//!    with probability 0.6 %, i.e. fireflies. Without the cap the mean weight of a
+//!    surviving path never exceeds 1 (no channel above 3), and paths end at the rate the
 //!    medium absorbs.
 //!
 //! With [`LightSampling::Bsdf`] step 2 is skipped: light is found only by phase and BSDF
@@ -142,10 +145,10 @@ fn power3(a: f64, b: f64, c: f64) -> f64 {
 }
 
 /// The continuation probability of Russian roulette for throughput `beta` (see the
-/// [module docs](self)): `min(1, max_c beta_c eta_scale)`.
+/// [module docs](self)): `min(1, mean_c beta_c eta_scale)`.
 #[inline]
 pub fn roulette_probability(beta: Spectrum, eta_scale: f64) -> f64 {
-    (beta.max_value() * eta_scale).clamp(0.0, 1.0)
+    (beta.average() * eta_scale).clamp(0.0, 1.0)
 }
 
 /// What a shadow ray starts from.
@@ -283,6 +286,7 @@ fn equiangular_event(
     medium: Option<u32>,
     span: &RaySpan,
     beta: Spectrum,
+    ratios: Spectrum,
     rng: &mut Pcg32,
     stats: &mut PathStats,
 ) -> (Spectrum, f64) {
@@ -335,7 +339,7 @@ fn equiangular_event(
     } else {
         (
             ff_pdf * pick * light_area_density(light, x, y, n),
-            ff_pdf * phase.pdf(cos) * g,
+            ff_pdf * phase.pdf_hero(cos, ratios) * g,
         )
     };
     let w = power3(a_eq, a_light, a_phase);
@@ -403,8 +407,9 @@ pub fn radiance(
                         direction: ray.direction,
                         t_max,
                     };
-                    let (l, w) =
-                        equiangular_event(scene, h, &m.phase, medium, &span, beta_span, rng, stats);
+                    let (l, w) = equiangular_event(
+                        scene, h, &m.phase, medium, &span, beta_span, ratios, rng, stats,
+                    );
                     radiance += beta_span * l * w;
                     Some((span, h))
                 }
@@ -441,15 +446,14 @@ pub fn radiance(
                             |_| medium,
                             |wi| {
                                 let c = incident.dot(wi);
-                                (phase.eval(c), phase.pdf(c))
+                                (phase.eval(c), phase.pdf_hero(c, ratios))
                             },
                             free_flight.as_ref(),
                             rng,
                             stats,
                         );
                 }
-                let u_channel = rng.next_f64();
-                let s = phase.sample(incident, u_channel, rng.next_2d());
+                let s = phase.sample_hero(incident, hero, &mut ratios, rng.next_2d());
                 beta *= s.weight;
                 prev_point = p;
                 prev_pdf = s.pdf;
@@ -590,8 +594,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn roulette_only_plays_paths_below_unit_throughput() {
-        assert_eq!(roulette_probability(Spectrum::rgb(2.0, 0.1, 0.1), 1.0), 1.0);
+    fn roulette_only_plays_paths_below_unit_mean_throughput() {
+        assert_eq!(roulette_probability(Spectrum::rgb(2.0, 0.5, 0.5), 1.0), 1.0);
+        assert!((roulette_probability(Spectrum::rgb(2.4, 0.0, 0.0), 1.0) - 0.8).abs() < 1e-15);
         assert_eq!(roulette_probability(Spectrum::splat(0.3), 1.0), 0.3);
         assert_eq!(roulette_probability(Spectrum::splat(0.3), 4.0), 1.0);
         assert_eq!(roulette_probability(Spectrum::ZERO, 1.0), 0.0);
@@ -679,6 +684,7 @@ mod equiangular_tests {
                 &m.phase,
                 Some(0),
                 &span,
+                Spectrum::ONE,
                 Spectrum::ONE,
                 &mut rng,
                 &mut stats,

@@ -164,6 +164,65 @@ impl MediumPhase {
     }
 }
 
+impl MediumPhase {
+    /// The density of [`MediumPhase::sample_hero`] for a path whose channel density
+    /// ratios are `ratios` (mean 1): `<r_k p_k(cos theta)>`, the one-sample-MIS density
+    /// over hero channels. For a grey phase function it is the phase function.
+    #[inline]
+    pub fn pdf_hero(&self, cos_theta: f64, ratios: Spectrum) -> f64 {
+        if self.is_grey() {
+            return self.pdf(cos_theta);
+        }
+        (ratios * self.eval(cos_theta)).average()
+    }
+
+    /// A scattered direction drawn from the lobe of the path's hero channel, as a step
+    /// of path-level spectral MIS (see `Homogeneous::sample_hero`): `ratios` is updated
+    /// with the lobes' values and renormalised to mean 1, the weight is
+    /// `p_c / <r p>` and `pdf` is [`MediumPhase::pdf_hero`] before the update. Per-event
+    /// mixing ([`MediumPhase::sample`]) lets the channel ratios drift over hundreds of
+    /// events in milk (its red and blue lobes differ); this keeps the product of the
+    /// weights along a path at `P_c / <P>`, at most 3.
+    pub fn sample_hero(
+        &self,
+        incident: DVec3,
+        hero: usize,
+        ratios: &mut Spectrum,
+        u: [f64; 2],
+    ) -> PhaseScatter {
+        if self.is_grey() {
+            return self.sample(incident, 0.0, u);
+        }
+        let (cos_theta, phi) = match &self.lobes {
+            Lobes::Hg(p) => {
+                let s = p[hero].sample(u);
+                (s.cos_theta, s.phi)
+            }
+            Lobes::Tabulated(p) => {
+                let s = p[hero].sample(u);
+                (s.cos_theta, s.phi)
+            }
+            Lobes::Isotropic | Lobes::GreyHg(_) => unreachable!("grey lobes return above"),
+        };
+        let direction = scatter_direction(incident, cos_theta, phi);
+        let value = self.eval(cos_theta);
+        let pdf = (*ratios * value).average();
+        if !(pdf.is_finite() && pdf > 0.0) {
+            return PhaseScatter {
+                direction,
+                weight: Spectrum::ZERO,
+                pdf: 0.0,
+            };
+        }
+        *ratios = *ratios * value / pdf;
+        PhaseScatter {
+            direction,
+            weight: value / pdf,
+            pdf,
+        }
+    }
+}
+
 /// The channel a uniform picks, equal odds.
 #[inline]
 fn channel(u: f64) -> usize {
