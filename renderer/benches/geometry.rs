@@ -13,11 +13,19 @@
 //! - `bvh_rays/closest_hit/inside`: 65,536 rays from random points inside in uniform directions
 //!   (every ray hits, as in a closed room).
 //! - `bvh_rays/occluded/*`: the same rays as shadow rays with `t_max` = infinity.
+//! - `cornell/*`: the Cornell box of `renderer/scenes/cornell_box.json` (36 triangles),
+//!   with the rays a path tracer casts there: `camera` rays from the eye through the
+//!   image, `bounce` rays leaving the surfaces those hit in cosine-distributed
+//!   directions (spawned as the integrator spawns them), and `shadow` segments from
+//!   those surface points to uniform points on the light. `scene_intersect` is the
+//!   closest hit with the surface interaction built, as the integrator calls it.
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::DVec3;
 use microscatter::sampling::Pcg32;
-use microscatter_render::geometry::{Bvh, BvhOptions, Ray, Triangle, TriangleMesh};
+use microscatter_render::geometry::{
+    load_obj, Bvh, BvhOptions, Ray, RaySegment, SceneGeometry, SurfacePoint, Triangle, TriangleMesh,
+};
 
 const RAYS: usize = 65_536;
 
@@ -126,5 +134,113 @@ fn traverse(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, build, traverse);
+/// The Cornell box's meshes, as the scene file lists them.
+fn cornell_box() -> SceneGeometry {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/meshes");
+    let names = [
+        "floor",
+        "ceiling",
+        "back_wall",
+        "left_wall",
+        "right_wall",
+        "light",
+        "short_block",
+        "tall_block",
+    ];
+    let meshes = names
+        .iter()
+        .map(|n| load_obj(&dir.join(format!("{n}.obj"))).unwrap().mesh)
+        .collect();
+    SceneGeometry::new(meshes, Vec::new())
+}
+
+/// A cosine-distributed direction about `n`.
+fn cosine_direction(rng: &mut Pcg32, n: DVec3) -> DVec3 {
+    let (r, phi) = (
+        rng.next_f64().sqrt(),
+        std::f64::consts::TAU * rng.next_f64(),
+    );
+    let (t, b) = n.any_orthonormal_pair();
+    let z = (1.0 - r * r).max(0.0).sqrt();
+    (r * phi.cos()) * t + (r * phi.sin()) * b + z * n
+}
+
+/// Camera rays, bounce rays and shadow segments of the Cornell box (see the module
+/// docs).
+fn cornell_rays(scene: &SceneGeometry) -> (Vec<Ray>, Vec<Ray>, Vec<RaySegment>) {
+    let mut rng = Pcg32::new(10, 3);
+    let eye = DVec3::new(278.0, 273.0, -800.0);
+    let half = (39.307648f64.to_radians() / 2.0).tan();
+    let camera: Vec<Ray> = (0..RAYS)
+        .map(|_| {
+            let (x, y) = (2.0 * rng.next_f64() - 1.0, 2.0 * rng.next_f64() - 1.0);
+            Ray::new(eye, DVec3::new(-x * half, y * half, 1.0).normalize())
+        })
+        .collect();
+    let light = [
+        DVec3::new(343.0, 548.8, 227.0),
+        DVec3::new(343.0, 548.8, 332.0),
+        DVec3::new(213.0, 548.8, 332.0),
+    ];
+    let mut bounce = Vec::new();
+    let mut shadow = Vec::new();
+    for ray in &camera {
+        let Some(hit) = scene.intersect(ray, f64::INFINITY) else {
+            continue;
+        };
+        let mut n = hit.geometric_normal;
+        if n.dot(ray.direction) > 0.0 {
+            n = -n;
+        }
+        bounce.push(hit.spawn_ray(cosine_direction(&mut rng, n)));
+        let (u, v) = (rng.next_f64(), rng.next_f64());
+        let target = SurfacePoint {
+            point: DVec3::new(213.0 + 130.0 * u, 548.8, 227.0 + 105.0 * v),
+            error: DVec3::ZERO,
+            normal: (light[1] - light[0]).cross(light[2] - light[0]).normalize(),
+        };
+        shadow.push(hit.spawn_ray_to(&target));
+    }
+    (camera, bounce, shadow)
+}
+
+fn cornell(c: &mut Criterion) {
+    let scene = one_thread().install(cornell_box);
+    eprintln!("cornell box tree: {:?}", scene.bvh().stats());
+    let (camera, bounce, shadow) = cornell_rays(&scene);
+    let bvh = scene.bvh();
+    let mut group = c.benchmark_group("cornell");
+    group.sample_size(20);
+    for (name, rays) in [("camera", &camera), ("bounce", &bounce)] {
+        group.throughput(Throughput::Elements(rays.len() as u64));
+        group.bench_function(BenchmarkId::new("closest_hit", name), |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter_map(|r| bvh.intersect(black_box(r), f64::INFINITY))
+                    .map(|h| h.primitive)
+                    .sum::<usize>()
+            })
+        });
+        group.bench_function(BenchmarkId::new("scene_intersect", name), |b| {
+            b.iter(|| {
+                rays.iter()
+                    .filter_map(|r| scene.intersect(black_box(r), f64::INFINITY))
+                    .map(|h| h.t)
+                    .sum::<f64>()
+            })
+        });
+    }
+    group.throughput(Throughput::Elements(shadow.len() as u64));
+    group.bench_function("occluded/shadow", |b| {
+        b.iter(|| {
+            shadow
+                .iter()
+                .filter(|s| scene.segment_occluded(black_box(s)))
+                .count()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, build, traverse, cornell);
 criterion_main!(benches);

@@ -7,9 +7,9 @@ use glam::DVec3;
 
 use microscatter::sampling::Pcg32;
 use microscatter_render::geometry::{
-    brute_force_intersect, brute_force_occluded, load_obj, parse_mtl, parse_obj, Bvh, BvhOptions,
-    ObjErrorKind, PreparedRay, Primitive, PrimitiveHit, Ray, SceneGeometry, Shape, ShapeId, Sphere,
-    SurfacePoint, Triangle, TriangleMesh,
+    brute_force_intersect, brute_force_occluded, load_obj, parse_mtl, parse_obj, Aabb, Aabb4,
+    Aabb4Ray, Bvh, BvhOptions, ObjErrorKind, PreparedRay, Primitive, PrimitiveHit, Ray,
+    SceneGeometry, Shape, ShapeId, Sphere, SurfacePoint, Triangle, Triangle4, TriangleMesh,
 };
 
 // ---------------------------------------------------------------------------------
@@ -102,8 +102,8 @@ fn random_queries(rng: &mut Pcg32, n: usize, targets: &[DVec3]) -> Vec<Query> {
 }
 
 /// The BVH (with `options`) and brute force agree on every query: the same closest
-/// primitive, the same `t` (to 1e-12 relative; in fact bit for bit, as both call the
-/// same primitive test), the same occlusion answer. Returns the number of hits.
+/// primitive, the same `t` bit for bit (the BVH's four-wide triangle test does the
+/// scalar test's arithmetic), the same occlusion answer. Returns the number of hits.
 fn assert_bvh_agrees<P: Primitive + Clone>(
     label: &str,
     primitives: &[P],
@@ -124,8 +124,9 @@ fn assert_bvh_agrees<P: Primitive + Clone>(
             (Some(a), Some(b)) => {
                 assert_eq!(a.primitive, b.primitive, "{label}: query {i}");
                 let (ta, tb) = (a.hit.t(), b.hit.t());
-                assert!(
-                    (ta - tb).abs() <= 1e-12 * tb,
+                assert_eq!(
+                    ta.to_bits(),
+                    tb.to_bits(),
                     "{label}: query {i}: {ta} vs {tb}"
                 );
                 hits += 1;
@@ -267,6 +268,311 @@ fn bvh_matches_brute_force_with_degenerate_triangles_mixed_in() {
             assert!(!tris[h.primitive].is_degenerate());
         }
     }
+}
+
+#[test]
+fn bvh_hits_are_the_brute_force_hits_bit_for_bit() {
+    // t and the barycentrics, on a closed mesh (every ray from inside hits) and a soup.
+    let mut rng = Pcg32::new(20, 1);
+    let mesh = TriangleMesh::icosphere(3, DVec3::splat(0.5), 0.45);
+    for tris in [mesh_triangles(&mesh), triangle_soup(&mut rng, 2000)] {
+        let targets: Vec<DVec3> = tris.iter().map(|t| point_on(&mut rng, t)).collect();
+        let queries = random_queries(&mut rng, 3000, &targets);
+        let bvh = Bvh::new(tris.clone());
+        let mut hits = 0;
+        for q in &queries {
+            let fast = bvh.intersect(&q.ray, q.t_max);
+            let slow = brute_force_intersect(&tris, &q.ray, q.t_max);
+            assert_eq!(fast.is_some(), slow.is_some(), "{:?}", q.ray);
+            if let (Some(a), Some(b)) = (fast, slow) {
+                assert_eq!(a.primitive, b.primitive);
+                let bits = |h: &microscatter_render::geometry::TriangleHit| {
+                    [h.t, h.b0, h.b1, h.b2].map(f64::to_bits)
+                };
+                assert_eq!(bits(&a.hit), bits(&b.hit), "{:?}", q.ray);
+                hits += 1;
+            }
+        }
+        assert!(hits > 1000, "{hits}");
+    }
+}
+
+/// Rays that are hard for the triangle test: through vertices and edge points, along
+/// the axes (with both signs of zero), in the triangle's plane, and from points on the
+/// triangle; `t_max` unbounded, random, exactly at a hit, zero and NaN.
+fn adversarial_triangle_rays(rng: &mut Pcg32, tris: &[Triangle], n: usize) -> Vec<(Query, usize)> {
+    (0..n)
+        .map(|i| {
+            let index = (rng.next_u32() as usize) % tris.len();
+            let tri = &tris[index];
+            let vertices = [tri.p0, tri.p1, tri.p2];
+            let v = vertices[(rng.next_u32() % 3) as usize];
+            let w = vertices[(rng.next_u32() % 3) as usize];
+            let on_edge = v + rng.next_f64() * (w - v);
+            let target = match i % 4 {
+                0 => v,
+                1 => on_edge,
+                _ => point_on(rng, tri),
+            };
+            let (origin, direction) = match (i / 4) % 5 {
+                0 => {
+                    let o = uniform_in(rng, -0.5, 1.5);
+                    (o, target - o)
+                }
+                1 => {
+                    let axis = (rng.next_u32() % 3) as usize;
+                    let zero = if rng.next_u32() % 2 == 0 { 0.0 } else { -0.0 };
+                    let mut d = DVec3::splat(zero);
+                    d[axis] = if rng.next_u32() % 2 == 0 { 1.0 } else { -1.0 };
+                    (target - 0.7 * d, d)
+                }
+                2 => {
+                    // In the plane of the triangle, through the target.
+                    (target - (w - v), w - v)
+                }
+                3 => (target, uniform_direction(rng)),
+                _ => (uniform_in(rng, -0.5, 1.5), uniform_direction(rng)),
+            };
+            let ray = Ray::new(origin, direction);
+            let t_max = match rng.next_u32() % 6 {
+                0 | 1 => f64::INFINITY,
+                2 => 2.0 * rng.next_f64(),
+                3 => tri
+                    .intersect(&PreparedRay::new(&ray), f64::INFINITY)
+                    .map_or(1.0, |h| h.t),
+                4 => 0.0,
+                _ => f64::NAN,
+            };
+            (Query { ray, t_max }, index)
+        })
+        .collect()
+}
+
+#[test]
+fn triangle_packs_are_the_scalar_test_lane_by_lane_bit_for_bit() {
+    let mut rng = Pcg32::new(21, 1);
+    let mut tris = triangle_soup(&mut rng, 400);
+    // Shared edges, axis-aligned and degenerate triangles.
+    tris.extend(planar_grid(4, 0.5));
+    tris.extend(mesh_triangles(&cube()));
+    tris.push(Triangle::new(DVec3::ZERO, DVec3::X, 2.0 * DVec3::X));
+    tris.push(Triangle::new(DVec3::ONE, DVec3::ONE, DVec3::ONE));
+    let queries = adversarial_triangle_rays(&mut rng, &tris, 20_000);
+    let mut hits = 0;
+    for (i, (q, target)) in queries.iter().enumerate() {
+        let ray = PreparedRay::new(&q.ray);
+        // A pack of up to four triangles, one of them the one aimed at, with an empty
+        // lane now and then.
+        let mut lanes: Vec<Option<Triangle>> = (0..1 + i % 4)
+            .map(|_| {
+                (rng.next_u32() % 7 != 0).then(|| tris[(rng.next_u32() as usize) % tris.len()])
+            })
+            .collect();
+        let n = lanes.len();
+        lanes[(rng.next_u32() as usize) % n] = Some(tris[*target]);
+        let pack = Triangle4::new(&lanes);
+        let hits4 = pack.intersect(&ray, q.t_max);
+        for (lane, tri) in lanes.iter().enumerate() {
+            let scalar = tri.and_then(|t| t.intersect(&ray, q.t_max));
+            let packed = hits4
+                .filter(|h| h.hit & (1 << lane) != 0)
+                .map(|h| h.lane(lane));
+            let bits = |h: microscatter_render::geometry::TriangleHit| {
+                [h.t, h.b0, h.b1, h.b2].map(f64::to_bits)
+            };
+            assert_eq!(
+                scalar.map(bits),
+                packed.map(bits),
+                "query {i} {:?} t_max {} lane {lane}",
+                q.ray,
+                q.t_max
+            );
+            hits += usize::from(scalar.is_some());
+        }
+        if let Some(h) = hits4 {
+            assert_eq!(h.hit >> lanes.len(), 0, "empty lanes are never hit");
+        }
+    }
+    assert!(hits > 5000, "{hits}");
+}
+
+/// A value on a grid of `2^-10`, below `2^10` in magnitude: exactly representable in
+/// `f32` and leaves room for exact sums in `f64`.
+fn grid_value(rng: &mut Pcg32) -> f64 {
+    ((rng.next_u32() % (1 << 20)) as f64 - (1 << 19) as f64) / 1024.0
+}
+
+#[test]
+fn the_f32_box_test_never_rejects_a_box_the_exact_ray_meets() {
+    // Boxes with f32 coordinates and rays that meet them exactly: the ray passes
+    // through a point of the box's surface (corner, edge or face point) at t = 2^k,
+    // with the origin computed exactly as point - t d (all values on coarse grids, so
+    // no rounding happens). t_max is the touching t itself, or more.
+    let mut rng = Pcg32::new(22, 1);
+    let mut tested = 0;
+    for i in 0..200_000 {
+        let a = DVec3::new(
+            grid_value(&mut rng),
+            grid_value(&mut rng),
+            grid_value(&mut rng),
+        );
+        let b = DVec3::new(
+            grid_value(&mut rng),
+            grid_value(&mut rng),
+            grid_value(&mut rng),
+        );
+        let mut bounds = Aabb::new(a.min(b), a.max(b));
+        if i % 5 == 0 {
+            // Flat boxes.
+            bounds.max.y = bounds.min.y;
+        }
+        // A point on the surface: each coordinate at min, max or inside, at least one
+        // at a face.
+        let mut p = DVec3::ZERO;
+        for axis in 0..3 {
+            p[axis] = match rng.next_u32() % 3 {
+                0 => bounds.min[axis],
+                1 => bounds.max[axis],
+                _ => {
+                    let f = (rng.next_u32() % 1024) as f64 / 1024.0;
+                    let v = bounds.min[axis] + f * (bounds.max[axis] - bounds.min[axis]);
+                    (v * 1024.0).round() / 1024.0
+                }
+            };
+        }
+        p.x = if rng.next_u32() % 2 == 0 {
+            bounds.min.x
+        } else {
+            bounds.max.x
+        };
+        let mut d = DVec3::ZERO;
+        for axis in 0..3 {
+            d[axis] = match rng.next_u32() % 6 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => ((rng.next_u32() % 2048) as f64 - 1024.0) / 256.0,
+            };
+        }
+        if d == DVec3::ZERO {
+            continue;
+        }
+        let t = 2f64.powi((rng.next_u32() % 12) as i32 - 4);
+        let origin = p - t * d;
+        assert_eq!(origin + t * d, p, "exact construction");
+        let ray = Ray::new(origin, d);
+        let prepared = PreparedRay::new(&ray);
+        let box_ray = Aabb4Ray::new(&prepared).expect("in the f32 range");
+        let slot = (rng.next_u32() % 4) as usize;
+        let mut boxes = vec![Aabb::new(DVec3::splat(1e3), DVec3::splat(1e3 + 1.0)); 4];
+        boxes[slot] = bounds;
+        let four = Aabb4::new(&boxes);
+        assert_eq!(four.get(slot), bounds, "f32 coordinates are stored exactly");
+        for t_max in [t, 2.0 * t, f64::INFINITY] {
+            let limit = Aabb4Ray::limit(t_max);
+            let e = four.entries(&box_ray, limit);
+            assert!(
+                e.hit & (1 << slot) != 0,
+                "{bounds:?} missed by {ray:?} through {p} at t = {t}, t_max {t_max}"
+            );
+            // The entry distance is not beyond the touching point (up to the bound).
+            assert!(e.t_enter[slot] as f64 <= t * (1.0 + 1e-6), "{e:?}");
+            // The f64 test agrees.
+            assert!(four.entries_f64(&prepared, t_max).hit & (1 << slot) != 0);
+            tested += 1;
+        }
+    }
+    assert!(tested > 500_000, "{tested}");
+}
+
+#[test]
+fn the_f32_box_test_rejects_boxes_that_are_clearly_missed() {
+    // Not needed for correctness, but the test must cull: boxes missed by a margin of
+    // 1e-4 of the distance are rejected.
+    let mut rng = Pcg32::new(23, 1);
+    let mut missed = 0;
+    for _ in 0..20_000 {
+        let c = uniform_in(&mut rng, -10.0, 10.0);
+        let half = DVec3::splat(0.5 * log_uniform(&mut rng, 1e-3, 1.0));
+        let bounds = Aabb::new(c - half, c + half);
+        let origin = c + 30.0 * uniform_direction(&mut rng);
+        // Aim beside the box: at a corner pushed outward.
+        let corner = c + half * DVec3::new(1.0, 1.0, 1.0) * 1.01 + DVec3::splat(1e-3);
+        let ray = Ray::new(origin, (corner + (corner - c) * 0.5 - origin).normalize());
+        let prepared = PreparedRay::new(&ray);
+        // The slab distances in f64 (accurate to ~1e-15 relative).
+        let (mut t_enter, mut t_exit) = (0.0f64, f64::INFINITY);
+        for axis in 0..3 {
+            let t0 = (bounds.min[axis] - origin[axis]) / ray.direction[axis];
+            let t1 = (bounds.max[axis] - origin[axis]) / ray.direction[axis];
+            t_enter = t_enter.max(t0.min(t1));
+            t_exit = t_exit.min(t0.max(t1));
+        }
+        let e = Aabb4::new(&[bounds]).entries(
+            &Aabb4Ray::new(&prepared).unwrap(),
+            Aabb4Ray::limit(f64::INFINITY),
+        );
+        if t_enter > t_exit * (1.0 + 1e-4) {
+            assert_eq!(e.hit, 0, "{bounds:?} {ray:?}");
+            missed += 1;
+        }
+        // Empty slots are never hit.
+        assert_eq!(e.hit & !1, 0);
+    }
+    assert!(missed > 5000, "{missed}");
+}
+
+#[test]
+fn bvh_matches_brute_force_for_rays_spawned_on_its_surfaces() {
+    // Secondary rays as a path tracer makes them, in a closed box with blocks: the
+    // Cornell box.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/meshes");
+    let mut tris = Vec::new();
+    for name in [
+        "floor",
+        "ceiling",
+        "back_wall",
+        "left_wall",
+        "right_wall",
+        "light",
+    ] {
+        tris.extend(mesh_triangles(
+            &load_obj(&dir.join(format!("{name}.obj"))).unwrap().mesh,
+        ));
+    }
+    for name in ["short_block", "tall_block"] {
+        tris.extend(mesh_triangles(
+            &load_obj(&dir.join(format!("{name}.obj"))).unwrap().mesh,
+        ));
+    }
+    let mut rng = Pcg32::new(24, 1);
+    let bvh = Bvh::new(tris.clone());
+    let mut queries = Vec::new();
+    for _ in 0..3000 {
+        let tri = &tris[(rng.next_u32() as usize) % tris.len()];
+        if tri.is_degenerate() {
+            continue;
+        }
+        let p = point_on(&mut rng, tri);
+        let b = {
+            // Barycentrics of p, for the error bound.
+            let s = tri.surface_point(1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0);
+            SurfacePoint { point: p, ..s }
+        };
+        let ray = b.spawn_ray(uniform_direction(&mut rng));
+        queries.push(Query {
+            ray,
+            t_max: f64::INFINITY,
+        });
+        let target = tris[(rng.next_u32() as usize) % tris.len()];
+        let segment = b.spawn_ray_to(&target.surface_point(0.2, 0.3, 0.5));
+        queries.push(Query {
+            ray: segment.ray,
+            t_max: segment.t_max,
+        });
+    }
+    let hits = assert_bvh_agrees("cornell", &tris, &queries, BvhOptions::default());
+    assert!(hits > 2000, "{hits}");
+    drop(bvh);
 }
 
 /// A grid of `n x n` unit squares in the plane `z = height`, two triangles each,

@@ -1,5 +1,5 @@
-//! A bounding volume hierarchy built by binned SAH, flattened depth first, with
-//! closest-hit and any-hit traversal.
+//! A bounding volume hierarchy built by binned SAH, collapsed to four children per
+//! node, with closest-hit and any-hit traversal.
 //!
 //! # Construction (Wald 2007, "On fast construction of SAH-based bounding volume
 //! hierarchies", IEEE Symposium on Interactive Ray Tracing)
@@ -25,38 +25,76 @@
 //!    Each subtree is a pure function of its primitives, so the tree does not depend on
 //!    the number of threads or on scheduling: the same input gives the same tree.
 //!
-//! The tree is then flattened depth first into its interior nodes ([`BvhNode`]): each
-//! holds the boxes of both children (in `f32`, rounded outward, so that a node is one
-//! 64-byte cache line) and what each child is, an interior node (a first child that is
-//! interior is the next node) or a leaf's primitive range. Leaves have no node of their
-//! own. The primitives are reordered to leaf order, so a leaf's primitives are
-//! contiguous.
+//! # Four-wide nodes
+//!
+//! The binary tree is then collapsed into nodes of up to four children (as in Embree
+//! and pbrt-v4's GPU path; Wald, Benthin & Boulos 2008, "Getting rid of packets"): a
+//! node takes its two children and, while it has fewer than four, replaces the
+//! interior child with the largest surface area by that child's two children. Each
+//! [`BvhNode`] is two cache lines: the four children's boxes in `f32`, rounded outward,
+//! structure of arrays ([`Aabb4`]), and what each child is (an interior node, a leaf,
+//! or nothing). A ray tests all four boxes at once with the conservative `f32` slab
+//! test of [`aabb4`](super::aabb4), which never culls a box the exact ray segment
+//! meets; rays outside the range where that is proved (origins beyond `2^64`, direction
+//! components below `2^-60` that are not zero; no renderer makes them) use the `f64`
+//! slab test of [`Aabb::intersect`] on the same boxes.
+//!
+//! Leaves hold at most `max_leaf_size` primitives, in leaf order, and are stored as
+//! packs of four ([`Triangle4`]): triangles ([`Primitive::as_triangle`]) are tested four
+//! at a time with exactly the arithmetic of [`Triangle::intersect`](super::Triangle::intersect),
+//! so they return the same hits bit for bit; other primitives (spheres) are tested
+//! one by one through [`Primitive::intersect`].
 //!
 //! # Traversal
 //!
-//! Iterative, with a fixed stack. At an interior node both children's boxes are tested
-//! from the node's cache line (the robust slab test of [`Aabb::intersect`], in `f64`,
-//! the two boxes side by side); the nearer child is visited first and the
-//! farther one pushed with its entry distance, which is compared with the closest hit
-//! found so far when it is popped. `occluded` stops at the first hit.
+//! Iterative, with a fixed stack (its size picked from the tree's depth, so that a
+//! small scene does not pay for initialising a deep one's). At an interior node the four
+//! boxes are tested; a lone child hit is visited at once, otherwise the children hit
+//! are visited nearest first and the others pushed with their entry distances, which
+//! are compared with the limit of the closest hit found so far when they are popped.
+//! `occluded` stops at the first hit and does not order.
+//!
+//! Tried and dropped (measured on the Cornell box): an SAH that counts leaf costs in
+//! packs of four (`ceil(N/4)`, as Embree counts blocks) makes leaves fuller, but a pack
+//! test costs two to three box tests, so the tree with smaller leaves was 10-25%
+//! faster; a branch-free push of the children hit (each written to its sorted slot)
+//! was slower than the branches it removed.
 //!
 //! **The closest hit** is the hit with the smallest `t`, ties broken by the smallest
 //! primitive index (in input order), the same rule as [`brute_force_intersect`], so the
-//! two agree exactly. Boxes are culled only when their entry distance exceeds the
-//! closest `t` widened by the slab test's own rounding margin, so an equally close
-//! primitive in a box not yet visited is still found.
+//! two agree exactly. This is the lexicographic minimum of `(t, index)` over all hits, so
+//! it does not depend on the order in which leaves are visited, as long as no leaf that
+//! may hold a hit with `t <= t_best` is culled: boxes are culled only when the box test,
+//! conservative for the closed segment `[0, t_best]`, says the exact segment misses
+//! them, so an equally close primitive in a box not yet visited is still found. Within
+//! a leaf, every primitive is tested against the `t_best` from before the leaf; a hit
+//! beyond a closer one found in the same leaf then loses the comparison, as it would
+//! have failed the test.
 
 use glam::DVec3;
 
-use super::aabb::{Aabb, SLAB_WIDENING};
+use super::aabb::Aabb;
+use super::aabb4::{may_enter, Aabb4, Aabb4Entries, Aabb4Ray, F32_BOX_LIMIT};
 use super::primitive::{Primitive, PrimitiveHit};
 use super::ray::{PreparedRay, Ray};
+use super::triangle4::{Triangle4, LANES};
 
 /// Subtrees with more primitives than this are built in parallel.
 pub const PARALLEL_THRESHOLD: usize = 4096;
 
-/// Maximum depth of the tree (and size of the traversal stack).
+/// Maximum depth of the binary tree (and so of the four-wide one).
 const MAX_DEPTH: usize = 64;
+
+/// Size of the traversal stack: a node pushes at most four children after popping
+/// itself, so three more per level of the four-wide tree, which is at most `MAX_DEPTH`
+/// levels deep; plus one for the nearest child, which is pushed and popped at once, and
+/// [`SCRATCH`] slots past the top that the branch-free push writes missed children to.
+/// Trees with `max_pending` up to 10 (58) use a stack of 16 (64) entries instead, which
+/// is cheaper to initialise.
+const STACK_SIZE: usize = 3 * MAX_DEPTH + 1 + SCRATCH + 1;
+
+/// The slot above the top of the stack that missed children are written to.
+const SCRATCH: usize = 4;
 
 /// Construction parameters. The defaults are what the renderer uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,26 +117,23 @@ impl Default for BvhOptions {
     }
 }
 
-/// An interior node of the flattened tree: the boxes of its two children and where they
-/// are. Leaves have no node of their own; their primitive range sits in the parent.
+/// An interior node of the flattened tree: the boxes of its (up to) four children and
+/// what they are. Leaves have no node of their own; their packs are referred to by the
+/// parent.
 ///
-/// The boxes are stored in `f32`, rounded outward (min down, max up), so a node is one
-/// 64-byte cache line: traversal is bound by memory, and a child's box is read with its
-/// parent. Rounding outward only grows boxes, so no hit is lost; the slab test itself
-/// runs in `f64`.
+/// The boxes are stored in `f32`, rounded outward (min down, max up), structure of
+/// arrays, so the node is two cache lines and a ray tests all four boxes with a dozen
+/// vector instructions. Rounding outward only grows boxes, so no hit is lost.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[repr(C, align(64))]
 pub struct BvhNode {
-    /// `min[axis][child]`: axis-major, so one axis of both boxes is one 8-byte load and
-    /// the two slab tests run side by side.
-    min: [[f32; 2]; 3],
-    /// `max[axis][child]`.
-    max: [[f32; 2]; 3],
-    children: [ChildRef; 2],
+    bounds: Aabb4,
+    children: [ChildRef; 4],
 }
 
 /// A child of a node, as stored: `count == 0` is an interior node (index `offset` into
-/// the nodes), otherwise a leaf of `count` primitives from `offset`.
+/// the nodes) or, with `offset == u32::MAX`, an empty slot; otherwise a leaf of `count`
+/// primitives, in the packs from `offset`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct ChildRef {
     offset: u32,
@@ -106,8 +141,15 @@ struct ChildRef {
 }
 
 impl ChildRef {
-    /// A placeholder (all zero bits) for unused stack slots.
+    /// An empty slot of a node.
     const EMPTY: ChildRef = ChildRef {
+        offset: u32::MAX,
+        count: 0,
+    };
+
+    /// All zero bits: the filler of unused stack slots (so filling the stack is a
+    /// `memset`; filling it with anything else cost 15% of a Cornell-box trace).
+    const ZERO: ChildRef = ChildRef {
         offset: 0,
         count: 0,
     };
@@ -127,105 +169,38 @@ pub enum BvhChild {
     },
 }
 
-impl ChildRef {
-    fn get(self) -> BvhChild {
-        if self.count == 0 {
-            BvhChild::Node(self.offset as usize)
-        } else {
-            BvhChild::Leaf {
-                first: self.offset as usize,
-                count: self.count as usize,
-            }
-        }
-    }
+/// Up to four consecutive primitives of a leaf: the triangles among them in a
+/// [`Triangle4`], the others tested one by one.
+#[derive(Debug, Clone, PartialEq)]
+#[repr(C, align(64))]
+struct LeafPack {
+    triangles: Triangle4,
+    /// Leaf-order index of the primitive in lane 0; lane `i` holds `first + i`.
+    first: u32,
+    /// Lanes holding a primitive that is not a triangle.
+    others: [bool; LANES],
+    /// Whether any lane is in `others`.
+    has_others: bool,
 }
 
 impl BvhNode {
-    /// The box of child `i` (0 or 1), as stored (rounded outward to `f32`).
+    /// The box of child `i` (0 to 3), as stored (rounded outward to `f32`; empty for an
+    /// empty slot).
     pub fn child_bounds(&self, i: usize) -> Aabb {
-        Aabb::new(
-            DVec3::new(
-                self.min[0][i] as f64,
-                self.min[1][i] as f64,
-                self.min[2][i] as f64,
-            ),
-            DVec3::new(
-                self.max[0][i] as f64,
-                self.max[1][i] as f64,
-                self.max[2][i] as f64,
-            ),
-        )
+        self.bounds.get(i)
     }
 
-    /// Child `i` (0 or 1).
-    pub fn child(&self, i: usize) -> BvhChild {
-        self.children[i].get()
+    /// The number of children (2 to 4; the slots after them are empty).
+    pub fn len(&self) -> usize {
+        self.children
+            .iter()
+            .filter(|c| **c != ChildRef::EMPTY)
+            .count()
     }
 
-    /// The entry distances of the ray into both children's boxes (`None` for a miss):
-    /// [`Aabb::intersect`]'s slab test, on both boxes at once.
-    #[inline(always)]
-    fn child_entries(&self, ray: &PreparedRay, t_max: f64) -> [Option<f64>; 2] {
-        let o = ray.ray.origin.to_array();
-        let inv = ray.inv_direction.to_array();
-        let inv_far = ray.inv_direction_far.to_array();
-        let neg = ray.direction_is_negative;
-        let mut t_enter = [0.0f64; 2];
-        let mut t_exit = [t_max * SLAB_WIDENING; 2];
-        for a in 0..3 {
-            let (near, far) = if neg[a] {
-                (self.max[a], self.min[a])
-            } else {
-                (self.min[a], self.max[a])
-            };
-            for i in 0..2 {
-                let t_near = (near[i] as f64 - o[a]) * inv[a];
-                let t_far = (far[i] as f64 - o[a]) * inv_far[a];
-                // A NaN distance fails both comparisons and is ignored.
-                if t_near > t_enter[i] {
-                    t_enter[i] = t_near;
-                }
-                if t_far < t_exit[i] {
-                    t_exit[i] = t_far;
-                }
-            }
-        }
-        [0, 1].map(|i| (t_enter[i] <= t_exit[i]).then_some(t_enter[i]))
-    }
-}
-
-/// `x` rounded to an `f32` that is `<= x` (`down`) or `>= x` (`!down`); finite inputs
-/// beyond the `f32` range go to `+-f32::MAX` on the safe side.
-fn f32_outward(x: f64, down: bool) -> f32 {
-    let mut f = x as f32;
-    if down {
-        if f as f64 > x {
-            f = f32_step(f, false);
-        }
-    } else if (f as f64) < x {
-        f = f32_step(f, true);
-    }
-    f
-}
-
-/// The neighbouring `f32` above (`up`) or below.
-fn f32_step(f: f32, up: bool) -> f32 {
-    if f.is_infinite() {
-        // Only reached for values beyond the f32 range, rounded the wrong way.
-        return if up { -f32::MAX } else { f32::MAX };
-    }
-    if f == 0.0 {
-        return if up {
-            f32::from_bits(1)
-        } else {
-            -f32::from_bits(1)
-        };
-    }
-    let bits = f.to_bits();
-    if (f > 0.0) == up {
-        f32::from_bits(bits + 1)
-    } else {
-        f32::from_bits(bits - 1)
+    /// Whether the node has no children (never, for nodes of a built tree).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 }
 
@@ -247,13 +222,14 @@ pub struct BvhStats {
     pub nodes: usize,
     /// Number of leaves.
     pub leaves: usize,
-    /// Length of the longest root-to-leaf path (a lone root leaf has depth 1).
+    /// Length of the longest root-to-leaf path of the four-wide tree (a lone root leaf
+    /// has depth 1).
     pub depth: usize,
     /// Most primitives in one leaf.
     pub max_leaf_size: usize,
     /// Expected cost of a ray that meets the root box, in primitive tests: the SAH sum
-    /// `sum_interior C_trav A/A_root + sum_leaves N A/A_root` (with `C_trav` from the
-    /// options).
+    /// `sum_interior C_trav A/A_root + sum_leaves N A/A_root` over the four-wide tree
+    /// (with `C_trav` from the options).
     pub sah_cost: f64,
 }
 
@@ -262,10 +238,17 @@ pub struct BvhStats {
 pub struct Bvh<P> {
     /// Interior nodes, depth first (the first is the root's, if the root is not a leaf).
     nodes: Vec<BvhNode>,
+    /// The leaves' packs, in leaf order.
+    packs: Vec<LeafPack>,
     /// The root: a leaf or node 0.
     root: ChildRef,
     /// The box of everything, exact.
     root_bounds: Aabb,
+    /// Whether all boxes are small enough for the `f32` slab test.
+    f32_boxes: bool,
+    /// Most entries on a traversal's stack: three for every interior node on a path,
+    /// and the nearest child of the last.
+    max_pending: usize,
     primitives: Vec<P>,
     /// `original_index[k]`: input position of `primitives[k]`.
     original_index: Vec<u32>,
@@ -279,7 +262,8 @@ struct BuildPrimitive {
     centroid: DVec3,
 }
 
-/// The tree before flattening. Leaves refer to a range of the partitioned index array.
+/// The binary tree before collapsing and flattening. Leaves refer to a range of the
+/// partitioned index array.
 enum BuildNode {
     Leaf {
         bounds: Aabb,
@@ -298,6 +282,61 @@ struct Bin {
     count: usize,
 }
 
+/// The box test of a traversal: [`Aabb4::entries`] for rays in its range, else
+/// [`Aabb4::entries_f64`].
+trait BoxTest {
+    /// The children of `boxes` the segment ending at `t_max` (whose [`Aabb4Ray::limit`]
+    /// is `limit`) may enter.
+    fn entries(&self, boxes: &Aabb4, t_max: f64, limit: f32) -> Aabb4Entries;
+}
+
+/// The conservative `f32` test.
+struct F32Boxes(Aabb4Ray);
+
+impl BoxTest for F32Boxes {
+    #[inline(always)]
+    fn entries(&self, boxes: &Aabb4, _: f64, limit: f32) -> Aabb4Entries {
+        boxes.entries(&self.0, limit)
+    }
+}
+
+/// The `f64` test.
+struct F64Boxes<'a>(&'a PreparedRay);
+
+impl BoxTest for F64Boxes<'_> {
+    #[inline(always)]
+    fn entries(&self, boxes: &Aabb4, t_max: f64, _: f32) -> Aabb4Entries {
+        boxes.entries_f64(self.0, t_max)
+    }
+}
+
+/// The closest hit found so far, with the limit of the box test that goes with it.
+struct Closest<H> {
+    best: Option<BvhHit<H>>,
+    t_best: f64,
+    limit: f32,
+}
+
+impl<H: PrimitiveHit> Closest<H> {
+    /// Take `hit` of the primitive with input index `index` if it is closer (ties to the
+    /// smaller index).
+    #[inline(always)]
+    fn offer(&mut self, index: usize, hit: H) {
+        let t = hit.t();
+        let closer = match &self.best {
+            None => true,
+            Some(b) => t < self.t_best || (t == self.t_best && index < b.primitive),
+        };
+        if closer {
+            self.t_best = t;
+            self.best = Some(BvhHit {
+                primitive: index,
+                hit,
+            });
+        }
+    }
+}
+
 impl<P: Primitive> Bvh<P> {
     /// Build with the default options.
     pub fn new(primitives: Vec<P>) -> Bvh<P> {
@@ -312,8 +351,8 @@ impl<P: Primitive> Bvh<P> {
     pub fn with_options(primitives: Vec<P>, options: BvhOptions) -> Bvh<P> {
         use rayon::prelude::*;
         assert!(
-            primitives.len() <= u32::MAX as usize,
-            "a BVH holds at most 2^32 - 1 primitives"
+            primitives.len() < u32::MAX as usize,
+            "a BVH holds at most 2^32 - 2 primitives"
         );
         let options = BvhOptions {
             bins: options.bins.clamp(2, 256),
@@ -327,11 +366,11 @@ impl<P: Primitive> Bvh<P> {
         if primitives.is_empty() {
             return Bvh {
                 nodes: Vec::new(),
-                root: ChildRef {
-                    offset: 0,
-                    count: 0,
-                },
+                packs: Vec::new(),
+                root: ChildRef::EMPTY,
                 root_bounds: Aabb::EMPTY,
+                f32_boxes: false,
+                max_pending: 0,
                 primitives,
                 original_index: Vec::new(),
                 options,
@@ -349,96 +388,151 @@ impl<P: Primitive> Bvh<P> {
             .collect();
         let mut order: Vec<u32> = (0..primitives.len() as u32).collect();
         let root = build_node(&build, &mut order, 0, 1, &options);
-        let mut nodes = Vec::with_capacity(2 * primitives.len() / options.max_leaf_size + 1);
         let root_bounds = root.bounds();
-        let root = flatten(&root, &mut nodes);
 
         // Reorder the primitives to leaf order.
         let mut slots: Vec<Option<P>> = primitives.into_iter().map(Some).collect();
-        let primitives = order
+        let primitives: Vec<P> = order
             .iter()
             .map(|&i| slots[i as usize].take().expect("each index once"))
             .collect();
-        Bvh {
+
+        let mut nodes = Vec::with_capacity(primitives.len() / options.max_leaf_size + 1);
+        let mut packs = Vec::with_capacity(primitives.len() / LANES + 1);
+        let root = flatten(&root, &primitives, &mut nodes, &mut packs);
+        let limit = DVec3::splat(F32_BOX_LIMIT);
+        let f32_boxes =
+            root_bounds.min.abs().cmple(limit).all() && root_bounds.max.abs().cmple(limit).all();
+        let mut bvh = Bvh {
             nodes,
+            packs,
             root,
             root_bounds,
+            f32_boxes,
+            max_pending: STACK_SIZE,
             primitives,
             original_index: order,
             options,
-        }
+        };
+        bvh.max_pending = 3 * (bvh.stats().depth - 1) + 1;
+        assert!(
+            bvh.max_pending + SCRATCH < STACK_SIZE,
+            "the tree is at most MAX_DEPTH deep"
+        );
+        bvh
     }
 
     /// The closest hit with `0 < t <= t_max` (smallest `t`, ties to the smallest
     /// primitive index).
     pub fn intersect(&self, ray: &Ray, t_max: f64) -> Option<BvhHit<P::Hit>> {
-        if self.primitives.is_empty() {
+        // A NaN t_max hits nothing, as the slab test decided before.
+        if self.primitives.is_empty() || t_max.is_nan() || t_max < 0.0 {
             return None;
         }
-        let ray = PreparedRay::new(ray);
-        self.root_bounds.intersect(&ray, t_max)?;
-        let mut best: Option<BvhHit<P::Hit>> = None;
-        let mut t_best = t_max;
-        // All-zero bits, so the initialisation is a memset (filling it with the root was
-        // 15% of a Cornell-box trace).
-        let mut stack = [(ChildRef::EMPTY, 0.0f64); MAX_DEPTH];
+        let prepared = PreparedRay::new(ray);
+        match Aabb4Ray::new(&prepared).filter(|_| self.f32_boxes) {
+            Some(box_ray) => {
+                let test = F32Boxes(box_ray);
+                if self.max_pending + SCRATCH < 16 {
+                    self.closest::<16, _>(&prepared, t_max, &test)
+                } else if self.max_pending + SCRATCH < 64 {
+                    self.closest::<64, _>(&prepared, t_max, &test)
+                } else {
+                    self.closest::<STACK_SIZE, _>(&prepared, t_max, &test)
+                }
+            }
+            None => self.closest::<STACK_SIZE, _>(&prepared, t_max, &F64Boxes(&prepared)),
+        }
+    }
+
+    /// Whether any primitive is hit with `0 < t <= t_max` (shadow rays).
+    pub fn occluded(&self, ray: &Ray, t_max: f64) -> bool {
+        if self.primitives.is_empty() || t_max.is_nan() || t_max < 0.0 {
+            return false;
+        }
+        let prepared = PreparedRay::new(ray);
+        match Aabb4Ray::new(&prepared).filter(|_| self.f32_boxes) {
+            Some(box_ray) => {
+                let test = F32Boxes(box_ray);
+                if self.max_pending + SCRATCH < 16 {
+                    self.any_hit::<16, _>(&prepared, t_max, &test)
+                } else if self.max_pending + SCRATCH < 64 {
+                    self.any_hit::<64, _>(&prepared, t_max, &test)
+                } else {
+                    self.any_hit::<STACK_SIZE, _>(&prepared, t_max, &test)
+                }
+            }
+            None => self.any_hit::<STACK_SIZE, _>(&prepared, t_max, &F64Boxes(&prepared)),
+        }
+    }
+
+    /// Closest-hit traversal with the box test `boxes`, with a stack of `N >=
+    /// max_pending` entries.
+    #[inline(always)]
+    fn closest<const N: usize, B: BoxTest>(
+        &self,
+        ray: &PreparedRay,
+        t_max: f64,
+        boxes: &B,
+    ) -> Option<BvhHit<P::Hit>> {
+        let mut closest = Closest {
+            best: None,
+            t_best: t_max,
+            limit: Aabb4Ray::limit(t_max),
+        };
+        let mut stack = [(ChildRef::ZERO, 0.0f32); N];
         let mut stack_len = 0;
         let mut current = self.root;
         loop {
             if current.count > 0 {
-                let first = current.offset as usize;
-                for k in first..first + current.count as usize {
-                    let Some(hit) = self.primitives[k].intersect(&ray, t_best) else {
-                        continue;
-                    };
-                    let t = hit.t();
-                    let index = self.original_index[k] as usize;
-                    let closer = match &best {
-                        None => true,
-                        Some(b) => t < t_best || (t == t_best && index < b.primitive),
-                    };
-                    if closer {
-                        t_best = t;
-                        best = Some(BvhHit {
-                            primitive: index,
-                            hit,
-                        });
-                    }
+                let t_before = closest.t_best;
+                self.leaf_closest(current, ray, &mut closest);
+                if closest.t_best != t_before {
+                    closest.limit = Aabb4Ray::limit(closest.t_best);
                 }
             } else {
                 let node = &self.nodes[current.offset as usize];
-                let [t_a, t_b] = node.child_entries(&ray, t_best);
-                match (t_a, t_b) {
-                    (Some(t_a), Some(t_b)) => {
-                        let (near, far, t_far) = if t_a <= t_b {
-                            (node.children[0], node.children[1], t_b)
-                        } else {
-                            (node.children[1], node.children[0], t_a)
-                        };
-                        stack[stack_len] = (far, t_far);
-                        stack_len += 1;
-                        current = near;
+                let e = boxes.entries(&node.bounds, closest.t_best, closest.limit);
+                match e.hit.count_ones() {
+                    0 => {}
+                    1 => {
+                        current = node.children[e.hit.trailing_zeros() as usize];
                         continue;
                     }
-                    (Some(_), None) => {
-                        current = node.children[0];
+                    n => {
+                        // The children hit, sorted by entry distance, farthest first.
+                        let n = n as usize;
+                        let mut hit = [(ChildRef::ZERO, 0.0f32); 4];
+                        let mut lanes = e.hit;
+                        for entry in &mut hit[..n] {
+                            let i = lanes.trailing_zeros() as usize;
+                            lanes &= lanes - 1;
+                            *entry = (node.children[i], e.t_enter[i]);
+                        }
+                        for i in 1..n {
+                            let mut j = i;
+                            while j > 0 && hit[j - 1].1 < hit[j].1 {
+                                hit.swap(j - 1, j);
+                                j -= 1;
+                            }
+                        }
+                        for &entry in &hit[..n - 1] {
+                            stack[stack_len] = entry;
+                            stack_len += 1;
+                        }
+                        current = hit[n - 1].0;
                         continue;
                     }
-                    (None, Some(_)) => {
-                        current = node.children[1];
-                        continue;
-                    }
-                    (None, None) => {}
                 }
             }
             // Pop the next subtree that may still hold a hit as close as the best.
             loop {
                 if stack_len == 0 {
-                    return best;
+                    return closest.best;
                 }
                 stack_len -= 1;
                 let (child, t_enter) = stack[stack_len];
-                if t_enter <= t_best * SLAB_WIDENING {
+                if may_enter(t_enter, closest.limit) {
                     current = child;
                     break;
                 }
@@ -446,45 +540,79 @@ impl<P: Primitive> Bvh<P> {
         }
     }
 
-    /// Whether any primitive is hit with `0 < t <= t_max` (shadow rays).
-    pub fn occluded(&self, ray: &Ray, t_max: f64) -> bool {
-        if self.primitives.is_empty() {
-            return false;
+    /// Offer every hit of the leaf `leaf` with `t <= t_best` to `closest`.
+    #[inline(always)]
+    fn leaf_closest(&self, leaf: ChildRef, ray: &PreparedRay, closest: &mut Closest<P::Hit>) {
+        let first = leaf.offset as usize;
+        let t_max = closest.t_best;
+        for pack in &self.packs[first..first + (leaf.count as usize).div_ceil(LANES)] {
+            let k = pack.first as usize;
+            if let Some(hits) = pack.triangles.intersect(ray, t_max) {
+                let mut lanes = hits.hit;
+                while lanes != 0 {
+                    let lane = lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    let index = self.original_index[k + lane] as usize;
+                    closest.offer(index, P::from_triangle_hit(hits.lane(lane)));
+                }
+            }
+            if pack.has_others {
+                for lane in 0..LANES {
+                    if pack.others[lane] {
+                        if let Some(hit) = self.primitives[k + lane].intersect(ray, t_max) {
+                            let index = self.original_index[k + lane] as usize;
+                            closest.offer(index, hit);
+                        }
+                    }
+                }
+            }
         }
-        let ray = PreparedRay::new(ray);
-        if self.root_bounds.intersect(&ray, t_max).is_none() {
-            return false;
-        }
-        let mut stack = [ChildRef::EMPTY; MAX_DEPTH];
+    }
+
+    /// Any-hit traversal with the box test `boxes`, with a stack of `N >= max_pending`
+    /// entries.
+    #[inline(always)]
+    fn any_hit<const N: usize, B: BoxTest>(
+        &self,
+        ray: &PreparedRay,
+        t_max: f64,
+        boxes: &B,
+    ) -> bool {
+        let limit = Aabb4Ray::limit(t_max);
+        let mut stack = [ChildRef::ZERO; N];
         let mut stack_len = 0;
         let mut current = self.root;
         loop {
             if current.count > 0 {
                 let first = current.offset as usize;
-                let leaf = &self.primitives[first..first + current.count as usize];
-                if leaf.iter().any(|p| p.occludes(&ray, t_max)) {
-                    return true;
+                let packs = &self.packs[first..first + (current.count as usize).div_ceil(LANES)];
+                for pack in packs {
+                    if pack.triangles.intersect(ray, t_max).is_some() {
+                        return true;
+                    }
+                    if pack.has_others {
+                        let k = pack.first as usize;
+                        for lane in 0..LANES {
+                            if pack.others[lane] && self.primitives[k + lane].occludes(ray, t_max) {
+                                return true;
+                            }
+                        }
+                    }
                 }
             } else {
                 let node = &self.nodes[current.offset as usize];
-                let [t_a, t_b] = node.child_entries(&ray, t_max);
-                let (hit_a, hit_b) = (t_a.is_some(), t_b.is_some());
-                match (hit_a, hit_b) {
-                    (true, true) => {
-                        stack[stack_len] = node.children[1];
+                let e = boxes.entries(&node.bounds, t_max, limit);
+                if e.hit != 0 {
+                    // Go to the first child hit, push the others.
+                    let mut lanes = e.hit;
+                    current = node.children[lanes.trailing_zeros() as usize];
+                    lanes &= lanes - 1;
+                    while lanes != 0 {
+                        stack[stack_len] = node.children[lanes.trailing_zeros() as usize];
                         stack_len += 1;
-                        current = node.children[0];
-                        continue;
+                        lanes &= lanes - 1;
                     }
-                    (true, false) => {
-                        current = node.children[0];
-                        continue;
-                    }
-                    (false, true) => {
-                        current = node.children[1];
-                        continue;
-                    }
-                    (false, false) => {}
+                    continue;
                 }
             }
             if stack_len == 0 {
@@ -512,9 +640,27 @@ impl<P> Bvh<P> {
         &self.nodes
     }
 
+    /// Child `i` (0 to 3) of `node`; `None` for an empty slot.
+    pub fn child(&self, node: &BvhNode, i: usize) -> Option<BvhChild> {
+        self.resolve(node.children[i])
+    }
+
+    fn resolve(&self, child: ChildRef) -> Option<BvhChild> {
+        if child == ChildRef::EMPTY {
+            None
+        } else if child.count == 0 {
+            Some(BvhChild::Node(child.offset as usize))
+        } else {
+            Some(BvhChild::Leaf {
+                first: self.packs[child.offset as usize].first as usize,
+                count: child.count as usize,
+            })
+        }
+    }
+
     /// The root: a leaf, or node 0. `None` for an empty BVH.
     pub fn root(&self) -> Option<BvhChild> {
-        (!self.primitives.is_empty()).then(|| self.root.get())
+        self.resolve(self.root)
     }
 
     /// The box of everything (empty for an empty BVH).
@@ -537,9 +683,9 @@ impl<P> Bvh<P> {
             max_leaf_size: 0,
             sah_cost: 0.0,
         };
-        if self.primitives.is_empty() {
+        let Some(root) = self.root() else {
             return stats;
-        }
+        };
         let root_area = self.root_bounds.surface_area();
         let relative_area = |b: &Aabb| {
             if root_area > 0.0 {
@@ -548,7 +694,7 @@ impl<P> Bvh<P> {
                 1.0
             }
         };
-        let mut stack = vec![(self.root.get(), self.root_bounds, 1usize)];
+        let mut stack = vec![(root, self.root_bounds, 1usize)];
         while let Some((child, bounds, depth)) = stack.pop() {
             stats.nodes += 1;
             stats.depth = stats.depth.max(depth);
@@ -561,8 +707,10 @@ impl<P> Bvh<P> {
                 BvhChild::Node(i) => {
                     stats.sah_cost += self.options.traversal_cost * relative_area(&bounds);
                     let node = &self.nodes[i];
-                    for k in 0..2 {
-                        stack.push((node.child(k), node.child_bounds(k), depth + 1));
+                    for k in 0..4 {
+                        if let Some(c) = self.child(node, k) {
+                            stack.push((c, node.child_bounds(k), depth + 1));
+                        }
                     }
                 }
             }
@@ -818,32 +966,66 @@ impl BuildNode {
     }
 }
 
-/// Append the interior nodes below `node` depth first; returns the reference to it.
-fn flatten(node: &BuildNode, nodes: &mut Vec<BvhNode>) -> ChildRef {
+/// Append the interior nodes below `node` depth first, collapsed to four children
+/// each, and the packs of its leaves; returns the reference to it. `primitives` are in
+/// leaf order.
+fn flatten<P: Primitive>(
+    node: &BuildNode,
+    primitives: &[P],
+    nodes: &mut Vec<BvhNode>,
+    packs: &mut Vec<LeafPack>,
+) -> ChildRef {
     match node {
-        BuildNode::Leaf { start, count, .. } => ChildRef {
-            offset: *start as u32,
-            count: *count as u32,
-        },
+        BuildNode::Leaf { start, count, .. } => {
+            let first_pack = packs.len();
+            for chunk_start in (*start..start + count).step_by(LANES) {
+                let chunk = &primitives[chunk_start..(chunk_start + LANES).min(start + count)];
+                let triangles: Vec<_> = chunk.iter().map(|p| p.as_triangle()).collect();
+                let mut others = [false; LANES];
+                for (lane, t) in triangles.iter().enumerate() {
+                    others[lane] = t.is_none();
+                }
+                packs.push(LeafPack {
+                    triangles: Triangle4::new(&triangles),
+                    first: chunk_start as u32,
+                    others,
+                    has_others: others.iter().any(|&o| o),
+                });
+            }
+            ChildRef {
+                offset: first_pack as u32,
+                count: *count as u32,
+            }
+        }
         BuildNode::Interior { children, .. } => {
+            // Open the interior child with the largest area until there are four.
+            let mut kids: Vec<&BuildNode> = vec![&children[0], &children[1]];
+            while kids.len() < 4 {
+                let mut widest: Option<(usize, f64)> = None;
+                for (i, k) in kids.iter().enumerate() {
+                    if let BuildNode::Interior { bounds, .. } = k {
+                        let area = bounds.surface_area();
+                        if widest.is_none_or(|(_, a)| area > a) {
+                            widest = Some((i, area));
+                        }
+                    }
+                }
+                let Some((i, _)) = widest else { break };
+                let BuildNode::Interior { children, .. } = kids[i] else {
+                    unreachable!("chosen among interior nodes")
+                };
+                kids.splice(i..=i, [&children[0], &children[1]]);
+            }
             let index = nodes.len();
-            let (a, b) = (children[0].bounds(), children[1].bounds());
-            let axis = |k: usize, down: bool| {
-                let (pa, pb) = if down { (a.min, b.min) } else { (a.max, b.max) };
-                [f32_outward(pa[k], down), f32_outward(pb[k], down)]
-            };
-            let placeholder = ChildRef {
-                offset: 0,
-                count: 0,
-            };
+            let boxes: Vec<Aabb> = kids.iter().map(|k| k.bounds()).collect();
             nodes.push(BvhNode {
-                min: [axis(0, true), axis(1, true), axis(2, true)],
-                max: [axis(0, false), axis(1, false), axis(2, false)],
-                children: [placeholder; 2],
+                bounds: Aabb4::new(&boxes),
+                children: [ChildRef::EMPTY; 4],
             });
-            let first = flatten(&children[0], nodes);
-            let second = flatten(&children[1], nodes);
-            nodes[index].children = [first, second];
+            for (i, kid) in kids.iter().enumerate() {
+                let child = flatten(kid, primitives, nodes, packs);
+                nodes[index].children[i] = child;
+            }
             ChildRef {
                 offset: index as u32,
                 count: 0,
@@ -882,27 +1064,40 @@ mod tests {
         let mut seen = bvh.primitive_order().to_vec();
         seen.sort_unstable();
         assert_eq!(seen, (0..800).collect::<Vec<u32>>());
-        // Every leaf's box contains its primitives' boxes, every node's its children's.
+        // Every leaf's box contains its primitives' boxes, every node's its children's;
+        // nodes have two to four children, in the first slots.
+        let mut leaf_primitives = 0;
         for node in bvh.nodes() {
-            for k in 0..2 {
+            assert!((2..=4).contains(&node.len()));
+            for k in 0..4 {
                 let outer = node.child_bounds(k);
-                match node.child(k) {
-                    BvhChild::Leaf { first, count } => {
+                match bvh.child(node, k) {
+                    None => {
+                        assert!(k >= node.len());
+                        assert!(outer.is_empty());
+                    }
+                    Some(BvhChild::Leaf { first, count }) => {
+                        leaf_primitives += count;
                         for p in &bvh.primitives()[first..first + count] {
                             let b = p.bounds();
                             assert!(outer.contains(b.min) && outer.contains(b.max));
                         }
                     }
-                    BvhChild::Node(i) => {
-                        for j in 0..2 {
-                            let inner = bvh.nodes()[i].child_bounds(j);
+                    Some(BvhChild::Node(i)) => {
+                        let inner = &bvh.nodes()[i];
+                        for j in 0..inner.len() {
+                            let inner = inner.child_bounds(j);
                             assert!(outer.contains(inner.min) && outer.contains(inner.max));
                         }
                     }
                 }
             }
         }
-        assert_eq!(std::mem::size_of::<BvhNode>(), 64);
+        assert_eq!(leaf_primitives, 800);
+        assert_eq!(std::mem::size_of::<BvhNode>(), 128);
+        // Collapsing halves the depth or so: a binary tree over 200 leaves is at least
+        // 8 deep.
+        assert!(stats.depth <= 7, "{stats:?}");
     }
 
     #[test]
@@ -934,15 +1129,39 @@ mod tests {
     }
 
     #[test]
-    fn f32_rounding_is_outward() {
-        for x in [
-            0.1, -0.1, 1e-300, -1e-300, 0.0, 3.0, 1e300, -1e300, 16777217.0,
+    fn rays_outside_the_f32_range_take_the_f64_box_test_and_agree() {
+        let tris = grid(6);
+        let bvh = Bvh::new(tris.clone());
+        assert!(bvh.f32_boxes);
+        // A direction component of 1e-30 is below the f32 test's range.
+        for d in [
+            DVec3::new(1e-30, 0.3, -1.0),
+            DVec3::new(0.3, -1e-30, -1.0),
+            DVec3::new(0.0, 1e-70, -1.0),
         ] {
-            assert!(f32_outward(x, true) as f64 <= x, "{x}");
-            assert!(f32_outward(x, false) as f64 >= x, "{x}");
+            let prepared = PreparedRay::new(&Ray::new(DVec3::ZERO, d));
+            assert!(Aabb4Ray::new(&prepared).is_none());
+            for i in 0..40 {
+                let o = DVec3::new(0.15 * i as f64, 0.1 * i as f64 + 0.05, 2.0);
+                let ray = Ray::new(o, d);
+                let a = bvh.intersect(&ray, f64::INFINITY).map(|h| h.primitive);
+                let b = brute_force_intersect(&tris, &ray, f64::INFINITY).map(|h| h.primitive);
+                assert_eq!(a, b);
+                assert_eq!(a.is_some(), bvh.occluded(&ray, f64::INFINITY));
+            }
         }
-        assert_eq!(f32_outward(3.0, true), 3.0);
-        assert_eq!(f32_outward(3.0, false), 3.0);
+        // A scene beyond 2^64 uses the f64 test for every ray.
+        let far: Vec<Triangle> = tris
+            .iter()
+            .map(|t| Triangle::new(t.p0 * 1e20, t.p1 * 1e20, t.p2 * 1e20))
+            .collect();
+        let bvh = Bvh::new(far.clone());
+        assert!(!bvh.f32_boxes);
+        let ray = Ray::new(DVec3::new(2.1e20, 3.3e20, 1e21), -DVec3::Z);
+        assert_eq!(
+            bvh.intersect(&ray, f64::INFINITY).map(|h| h.primitive),
+            brute_force_intersect(&far, &ray, f64::INFINITY).map(|h| h.primitive)
+        );
     }
 
     #[test]

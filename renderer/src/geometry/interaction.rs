@@ -54,6 +54,7 @@ pub struct SurfaceInteraction {
 
 impl SurfaceInteraction {
     /// The point, its error bound and the geometric normal: what offsetting needs.
+    #[inline]
     pub fn surface_point(&self) -> SurfacePoint {
         SurfacePoint {
             point: self.point,
@@ -65,6 +66,7 @@ impl SurfaceInteraction {
     /// A ray leaving the surface along `direction` (normalised here), started just past
     /// the point's error box on `direction`'s side so that it does not hit this surface
     /// again ([`SurfacePoint::offset_origin`]).
+    #[inline]
     pub fn spawn_ray(&self, direction: DVec3) -> Ray {
         self.surface_point().spawn_ray(direction)
     }
@@ -76,6 +78,7 @@ impl SurfaceInteraction {
 
     /// The shadow segment to a point on another surface (area lights), offset at both
     /// ends.
+    #[inline]
     pub fn spawn_ray_to(&self, target: &SurfacePoint) -> RaySegment {
         self.surface_point().spawn_ray_to(target)
     }

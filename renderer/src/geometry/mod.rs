@@ -26,10 +26,12 @@
 //! |--------|------|
 //! | [`ray`] | [`Ray`], [`PreparedRay`], [`SurfacePoint`] and the offsetting of ray origins, [`RaySegment`] |
 //! | [`triangle`] | [`Triangle`]: watertight intersection (Woop, Benthin & Wald 2013) |
+//! | [`triangle4`] | [`Triangle4`]: the same test on four triangles at once, bit for bit |
 //! | [`sphere`] | [`Sphere`]: intersection after Haines et al. 2019, in interval arithmetic |
 //! | [`aabb`] | [`Aabb`] and the robust slab test |
+//! | [`aabb4`] | [`Aabb4`]: four boxes in `f32` and the conservative four-wide slab test |
 //! | [`primitive`] | the [`Primitive`] trait the BVH is generic over |
-//! | [`bvh`] | [`Bvh`]: binned SAH (Wald 2007), closest-hit and any-hit traversal |
+//! | [`bvh`] | [`Bvh`]: binned SAH (Wald 2007) collapsed to four-wide nodes, closest-hit and any-hit traversal |
 //! | [`mesh`] | [`TriangleMesh`]: indexed triangles with normals, uvs and materials |
 //! | [`obj`], [`mtl`] | Wavefront OBJ and MTL loading with errors naming file and line |
 //! | [`interaction`] | [`SurfaceInteraction`], [`ShapeId`] |
@@ -55,6 +57,7 @@
 //! ```
 
 pub mod aabb;
+pub mod aabb4;
 pub mod bvh;
 pub mod interaction;
 pub mod mesh;
@@ -66,10 +69,13 @@ pub mod rounding;
 pub mod scene_geometry;
 pub mod sphere;
 pub mod triangle;
+pub mod triangle4;
 
 pub use aabb::Aabb;
+pub use aabb4::{Aabb4, Aabb4Entries, Aabb4Ray};
 pub use bvh::{
-    brute_force_intersect, brute_force_occluded, Bvh, BvhHit, BvhNode, BvhOptions, BvhStats,
+    brute_force_intersect, brute_force_occluded, Bvh, BvhChild, BvhHit, BvhNode, BvhOptions,
+    BvhStats,
 };
 pub use interaction::{ShapeId, SurfaceInteraction};
 pub use mesh::{MeshError, TriangleMesh};
@@ -80,3 +86,4 @@ pub use ray::{PreparedRay, Ray, RaySegment, SurfacePoint, SHADOW_EPSILON};
 pub use scene_geometry::{SceneGeometry, Shape, ShapeHit};
 pub use sphere::{Sphere, SphereError, SphereHit, SpherePoint};
 pub use triangle::{Triangle, TriangleHit};
+pub use triangle4::{Triangle4, Triangle4Hits};

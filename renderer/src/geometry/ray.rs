@@ -41,7 +41,7 @@
 use glam::DVec3;
 
 use super::aabb::SLAB_WIDENING;
-use super::rounding::{next_float_down, next_float_up};
+use super::rounding::next_float_towards_sign;
 
 /// A ray `origin + t direction`, `t > 0`.
 ///
@@ -154,29 +154,30 @@ pub struct RaySegment {
 impl SurfacePoint {
     /// The origin for a ray leaving this point along `w`: the point moved along the
     /// normal, to `w`'s side, just past the error box (pbrt-v4 `OffsetRayOrigin`).
+    #[inline]
     pub fn offset_origin(&self, w: DVec3) -> DVec3 {
         let n = self.normal;
         // Half-width of the error box along n.
         let d = n.abs().dot(self.error);
-        let mut offset = d * n;
-        if w.dot(n) < 0.0 {
-            offset = -offset;
-        }
-        let mut po = self.point + offset;
+        // `d n` or its negation, to w's side (the negation as a sign flip, so that it
+        // needs no branch).
+        let flip = if w.dot(n) < 0.0 { 1u64 << 63 } else { 0 };
+        let offset = (d * n)
+            .to_array()
+            .map(|c| f64::from_bits(c.to_bits() ^ flip));
+        let po = self.point + DVec3::from_array(offset);
         // Step each moved component one more double away, so that rounding in the
         // addition cannot have left it inside the box.
-        for i in 0..3 {
-            if offset[i] > 0.0 {
-                po[i] = next_float_up(po[i]);
-            } else if offset[i] < 0.0 {
-                po[i] = next_float_down(po[i]);
-            }
-        }
-        po
+        DVec3::new(
+            next_float_towards_sign(po.x, offset[0]),
+            next_float_towards_sign(po.y, offset[1]),
+            next_float_towards_sign(po.z, offset[2]),
+        )
     }
 
     /// A ray leaving this point along `direction` (normalised here); it does not hit this
     /// surface at `t` near zero.
+    #[inline]
     pub fn spawn_ray(&self, direction: DVec3) -> Ray {
         let w = direction.normalize();
         Ray::new(self.offset_origin(w), w)
@@ -192,6 +193,7 @@ impl SurfacePoint {
     /// The segment from this point to another surface point (e.g. a sampled point on an
     /// area light): both ends are offset towards each other, and the segment ends
     /// [`SHADOW_EPSILON`] short of the target, so neither surface occludes it.
+    #[inline]
     pub fn spawn_ray_to(&self, target: &SurfacePoint) -> RaySegment {
         let origin = self.offset_origin(target.point - self.point);
         let end = target.offset_origin(origin - target.point);

@@ -52,6 +52,32 @@ pub fn next_float_down(x: f64) -> f64 {
     }
 }
 
+/// [`next_float_up`]`(x)` if `direction > 0`, [`next_float_down`]`(x)` if `direction <
+/// 0`, else `x`: bit for bit the same, including zeros, infinities and NaN, but without
+/// branches (callers step each coordinate by the sign of an offset, which is
+/// unpredictable).
+#[inline]
+pub fn next_float_towards_sign(x: f64, direction: f64) -> f64 {
+    const SIGN: u64 = 1 << 63;
+    let (up, down) = (direction > 0.0, direction < 0.0);
+    let bits = x.to_bits();
+    let negative = bits & SIGN != 0;
+    // Away from zero (up from a positive number, down from a negative one) the bits
+    // grow by one; towards zero they shrink by one. Both zeros go to the smallest
+    // subnormal of the direction's sign.
+    let stepped = if up != negative {
+        bits.wrapping_add(1)
+    } else {
+        bits.wrapping_sub(1)
+    };
+    let from_zero = if up { 1 } else { SIGN | 1 };
+    let moved = if x == 0.0 { from_zero } else { stepped };
+    // NaN and the infinity in the direction of the step stay.
+    let stays =
+        !(up | down) | x.is_nan() | (up & (x == f64::INFINITY)) | (down & (x == f64::NEG_INFINITY));
+    f64::from_bits(if stays { bits } else { moved })
+}
+
 /// A value computed in floating point together with a closed interval `[lo, hi]` that
 /// contains the exact result of the same computation.
 ///
@@ -210,6 +236,49 @@ mod tests {
         assert_eq!(next_float_down(f64::NEG_INFINITY), f64::NEG_INFINITY);
         assert_eq!(next_float_up(f64::MAX), f64::INFINITY);
         assert_eq!(next_float_up(f64::NEG_INFINITY), -f64::MAX);
+    }
+
+    #[test]
+    fn the_branch_free_step_is_next_float_up_and_down() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::from_bits(1),
+            -f64::from_bits(1),
+            f64::MAX,
+            -f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+            548.8,
+            -1e-300,
+        ];
+        let mut x = 1e-310;
+        while x < 1e300 {
+            values.extend([x, -x]);
+            x *= 3.7;
+        }
+        for x in values {
+            for d in [1.0, -1.0, 0.0, -0.0, 1e-300, -f64::INFINITY, f64::NAN] {
+                let expected = if d > 0.0 {
+                    next_float_up(x)
+                } else if d < 0.0 {
+                    next_float_down(x)
+                } else {
+                    x
+                };
+                assert_eq!(
+                    next_float_towards_sign(x, d).to_bits(),
+                    expected.to_bits(),
+                    "{x} towards {d}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -53,6 +53,17 @@ impl Primitive for Shape {
             Shape::Sphere(s) => s.intersect(ray, t_max).map(ShapeHit::Sphere),
         }
     }
+
+    fn as_triangle(&self) -> Option<Triangle> {
+        match self {
+            Shape::Triangle(t) => Some(*t),
+            Shape::Sphere(_) => None,
+        }
+    }
+
+    fn from_triangle_hit(hit: TriangleHit) -> ShapeHit {
+        ShapeHit::Triangle(hit)
+    }
 }
 
 /// The scene's surfaces: meshes and spheres, one BVH over all their primitives.

@@ -99,6 +99,10 @@ impl Triangle {
 
     /// The first intersection of `ray` with `0 < t <= t_max` (Woop et al. 2013, with the
     /// conservative `t > 0` of pbrt-v4).
+    ///
+    /// [`Triangle4::intersect`](super::Triangle4::intersect), which the BVH uses,
+    /// repeats this arithmetic lane by lane: change both together (the tests check that
+    /// they agree bit for bit).
     #[inline]
     pub fn intersect(&self, ray: &PreparedRay, t_max: f64) -> Option<TriangleHit> {
         let o = ray.ray.origin;
@@ -197,6 +201,14 @@ impl Primitive for Triangle {
     #[inline]
     fn intersect(&self, ray: &PreparedRay, t_max: f64) -> Option<TriangleHit> {
         Triangle::intersect(self, ray, t_max)
+    }
+
+    fn as_triangle(&self) -> Option<Triangle> {
+        Some(*self)
+    }
+
+    fn from_triangle_hit(hit: TriangleHit) -> TriangleHit {
+        hit
     }
 }
 
