@@ -311,7 +311,7 @@ fn expected_cornell() -> SceneDescription {
             rr_depth: 3,
             hide_emitters: true,
             sampling: LightSampling::Mis,
-            equiangular: true,
+            equiangular: false,
         }),
         sampler: SamplerDescription { spp: 16, seed: 7 },
         materials,
@@ -409,7 +409,7 @@ fn mitsuba_defaults_are_written_explicitly() {
             rr_depth: 5,
             hide_emitters: false,
             sampling: LightSampling::Mis,
-            equiangular: true,
+            equiangular: false,
         })
     );
     // No sampler: Mitsuba's independent sampler, 4 samples.

@@ -549,7 +549,9 @@ fn volpath_agrees_with_the_reference_on_a_mixed_scene() {
 /// transmittance missing, would darken the MIS image by far more.
 #[test]
 fn next_event_estimation_through_null_boundaries_matches_phase_sampling() {
-    let json = |sampling: &str| {
+    let json = |sampling: &str, equiangular: bool| {
+        let settings = integrator("volpath", sampling, -1)
+            .replace("}", &format!(r#", "equiangular": {equiangular}}}"#));
         format!(
             r#"{{
   "version": 1,
@@ -565,16 +567,25 @@ fn next_event_estimation_through_null_boundaries_matches_phase_sampling() {
      "emitter": {{"type": "area", "radiance": 30}}}}
   ]
 }}"#,
-            integrator("volpath", sampling, -1)
+            settings
         )
     };
-    let mis = render_scene(&build(&json("mis")), 1024, 21);
-    let bsdf = render_scene(&build(&json("bsdf")), 8192, 22);
+    let mis = render_scene(&build(&json("mis", false)), 1024, 21);
+    let bsdf = render_scene(&build(&json("bsdf", false)), 8192, 22);
     let (z, n) = block_z_rms(&mis, &bsdf);
     assert_image_means_agree(&mis, &bsdf, "NEE + MIS vs phase sampling");
     assert!(
         z < 1.6,
         "NEE + MIS vs phase sampling: block z RMS {z} over {n}"
+    );
+    // Equiangular sampling (three-way MIS with both free-flight strategies) estimates
+    // the same image: same bounds against the phase-sampled one.
+    let eq = render_scene(&build(&json("mis", true)), 1024, 23);
+    let (z, n) = block_z_rms(&eq, &bsdf);
+    assert_image_means_agree(&eq, &bsdf, "equiangular vs phase sampling");
+    assert!(
+        z < 1.6,
+        "equiangular vs phase sampling: block z RMS {z} over {n}"
     );
     // The medium is lit: the centre is not black.
     let (m, e) = block_mean(&mis, &all_pixels(&mis));

@@ -9,6 +9,7 @@ pub mod microgeometry;
 pub mod mie;
 pub mod plot;
 pub mod render;
+pub mod render_charts;
 
 /// Errors of the command-line program: a message for the user, already naming the
 /// file, field and value involved.

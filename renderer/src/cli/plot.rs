@@ -59,7 +59,11 @@ pub enum Which {
     /// bounce against Smith theory and Kulla-Conty, and error against rays per cell and
     /// time.
     Microgeometry,
-    /// Every chart (the medium charts of TABLE, or of the milk preset without one).
+    /// The volumetric integrators on the Cornell box in fog: relative MSE against
+    /// render time (a few minutes; not part of `all`).
+    VolumetricConvergence,
+    /// Every chart (the medium charts of TABLE, or of the milk preset without one);
+    /// `volumetric-convergence` excepted.
     All,
 }
 
@@ -73,7 +77,8 @@ pub enum Which {
 `plot phase TABLE` writes medium_<name>_phase.{svg,png} and medium_<name>_spectra.{svg,png},
 <name> being the table's name; `medium-convergence` writes medium_speed_accuracy.{svg,png};
 `brdf` writes brdf_lobes.{svg,png}, brdf_albedo.{svg,png} and the microgeometry charts;
-`microgeometry` writes only brdf_microgeometry{,_surfaces,_speed_accuracy}.{svg,png}.
+`microgeometry` writes only brdf_microgeometry{,_surfaces,_speed_accuracy}.{svg,png};
+`volumetric-convergence` writes render_fog_speed_accuracy.{svg,png}.
 Existing files are overwritten only if microscatter wrote them.")]
 pub struct PlotArgs {
     /// Which chart(s) to write.
@@ -172,6 +177,11 @@ fn write_charts_for(
             out, quick,
         )?);
     }
+    if which == Which::VolumetricConvergence {
+        written.extend(super::render_charts::volumetric_convergence_chart(
+            out, quick,
+        )?);
+    }
     Ok(written)
 }
 
@@ -183,7 +193,7 @@ fn default_milk_table() -> Result<MediumTable, String> {
     compute(config, &|_, _| {}).map_err(|e| format!("milk preset: {e}"))
 }
 
-fn progress(len: usize, what: &str) -> ProgressBar {
+pub(super) fn progress(len: usize, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len as u64);
     bar.set_style(
         ProgressStyle::with_template("{msg:28} [{bar:30}] {pos}/{len} {elapsed}")

@@ -69,6 +69,35 @@ pub fn power_heuristic(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The radiance of the lights at infinity along `direction`, for a path that left
+/// `prev_point` in that direction with (solid-angle) density `prev_pdf`: each light's
+/// contribution weighted by the power heuristic against next-event estimation when
+/// `mis`, else by 1 (a specular or delta bounce, or no next-event estimation).
+pub(crate) fn escaped_light(
+    scene: &Scene,
+    direction: DVec3,
+    prev_point: DVec3,
+    prev_pdf: f64,
+    mis: bool,
+) -> Spectrum {
+    let mut sum = Spectrum::ZERO;
+    for &i in &scene.infinite_lights {
+        let light = &scene.lights[i];
+        let le = light.escaped_radiance(direction);
+        if le.is_black() {
+            continue;
+        }
+        let w = if mis {
+            let p_light = scene.light_sampler.pmf(i) * light.pdf_li(prev_point, direction, None);
+            power_heuristic(prev_pdf, p_light)
+        } else {
+            1.0
+        };
+        sum += le * w;
+    }
+    sum
+}
+
 /// Whether the shadow connection to a sampled light point is unblocked.
 fn unoccluded(scene: &Scene, hit: &SurfaceInteraction, wi: DVec3, target: &LightTarget) -> bool {
     match target {
@@ -109,21 +138,8 @@ pub fn radiance(
         let Some(hit) = scene.geometry.intersect(&ray, f64::INFINITY) else {
             // Escaped: lights at infinity.
             if !(depth == 1 && settings.hide_emitters) {
-                for &i in &scene.infinite_lights {
-                    let light = &scene.lights[i];
-                    let le = light.escaped_radiance(ray.direction);
-                    if le.is_black() {
-                        continue;
-                    }
-                    let w = if prev_specular || !nee {
-                        1.0
-                    } else {
-                        let p_light = scene.light_sampler.pmf(i)
-                            * light.pdf_li(prev_point, ray.direction, None);
-                        power_heuristic(prev_pdf, p_light)
-                    };
-                    radiance += beta * le * w;
-                }
+                let mis = !prev_specular && nee;
+                radiance += beta * escaped_light(scene, ray.direction, prev_point, prev_pdf, mis);
             }
             break;
         };

@@ -28,7 +28,9 @@
 //!    common `cos` at the light cancels). A medium is thin when its largest `sigma_t`
 //!    times the scene's diameter is below [`EQUIANGULAR_MAX_OPTICAL_SIZE`]; in dense
 //!    media free flights already find the light and the extra shadow ray would be
-//!    wasted. `"equiangular": false` in the integrator settings turns it off.
+//!    wasted. It is off unless the integrator settings say `"equiangular": true`: it
+//!    costs a light sample and a shadow ray per span, which pays for small lights in
+//!    thin media but not for the large light of the foggy Cornell box (BENCHMARKS.md).
 //! 4. **Medium tracking.** Crossing a surface that is a medium boundary (it names an
 //!    interior or exterior medium) puts the path in the medium on the side it leaves
 //!    to ([`Scene::medium_after`]); other surfaces keep the current medium. The camera
@@ -54,7 +56,7 @@ use glam::DVec3;
 use microscatter::sampling::{Frame, Pcg32};
 
 use super::equiangular::RaySpan;
-use super::path::{power_heuristic, PathStats};
+use super::path::{escaped_light, power_heuristic, PathStats};
 use crate::geometry::{Ray, RaySegment, SurfaceInteraction, SurfacePoint};
 use crate::lights::{Light, LightSample, LightTarget};
 use crate::media::{Homogeneous, MediumKind, MediumPhase};
@@ -149,6 +151,21 @@ fn power3(a: f64, b: f64, c: f64) -> f64 {
 #[inline]
 pub fn roulette_probability(beta: Spectrum, eta_scale: f64) -> f64 {
     (beta.average() * eta_scale).clamp(0.0, 1.0)
+}
+
+/// Russian roulette with [`roulette_probability`]: `false` if the path ends, else
+/// `beta` is divided by the continuation probability (when it is below 1).
+#[inline]
+pub fn survives_roulette(beta: &mut Spectrum, eta_scale: f64, rng: &mut Pcg32) -> bool {
+    let q = roulette_probability(*beta, eta_scale);
+    if q >= 1.0 {
+        return true;
+    }
+    if q <= 0.0 || rng.next_f64() >= q {
+        return false;
+    }
+    *beta = *beta / q;
+    true
 }
 
 /// What a shadow ray starts from.
@@ -461,36 +478,18 @@ pub fn radiance(
                 prev_free_flight = free_flight;
                 ray = Ray::new(p, s.direction);
                 depth += 1;
-                if depth > settings.rr_depth {
-                    let q = roulette_probability(beta, eta_scale);
-                    if q < 1.0 {
-                        if q <= 0.0 || rng.next_f64() >= q {
-                            break;
-                        }
-                        beta = beta / q;
-                    }
+                if depth > settings.rr_depth && !survives_roulette(&mut beta, eta_scale, rng) {
+                    break;
                 }
                 continue;
             }
         }
 
         let Some(hit) = hit else {
+            // Lights at infinity have no equiangular strategy: two-way MIS.
             if !(depth == 1 && settings.hide_emitters) {
-                for &i in &scene.infinite_lights {
-                    let light = &scene.lights[i];
-                    let le = light.escaped_radiance(ray.direction);
-                    if le.is_black() {
-                        continue;
-                    }
-                    let w = if prev_specular || !nee {
-                        1.0
-                    } else {
-                        let p_light = scene.light_sampler.pmf(i)
-                            * light.pdf_li(prev_point, ray.direction, None);
-                        power_heuristic(prev_pdf, p_light)
-                    };
-                    radiance += beta * le * w;
-                }
+                let mis = !prev_specular && nee;
+                radiance += beta * escaped_light(scene, ray.direction, prev_point, prev_pdf, mis);
             }
             break;
         };
@@ -575,15 +574,8 @@ pub fn radiance(
         medium = scene.medium_after(&hit, wi, medium);
         ray = hit.spawn_ray(wi);
         depth += 1;
-
-        if depth > settings.rr_depth {
-            let q = roulette_probability(beta, eta_scale);
-            if q < 1.0 {
-                if q <= 0.0 || rng.next_f64() >= q {
-                    break;
-                }
-                beta = beta / q;
-            }
+        if depth > settings.rr_depth && !survives_roulette(&mut beta, eta_scale, rng) {
+            break;
         }
     }
     radiance

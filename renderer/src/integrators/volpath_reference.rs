@@ -13,15 +13,15 @@
 //!   weight 1.
 //! - **Directions**: phase functions and BSDFs are sampled; light is found only when a
 //!   path happens to hit an emitter or escape to an environment (weight 1).
-//! - **Roulette**: [`super::volpath::roulette_probability`] from `rr_depth` on.
+//! - **Roulette**: [`super::volpath::survives_roulette`] from `rr_depth` on.
 //!
 //! It is slow where light is small and unbiased everywhere: a second estimator of the
 //! same integral.
 
 use microscatter::sampling::{Frame, Pcg32};
 
-use super::path::PathStats;
-use super::volpath::roulette_probability;
+use super::path::{escaped_light, PathStats};
+use super::volpath::survives_roulette;
 use crate::geometry::Ray;
 use crate::scene::{PathSettings, Scene};
 use crate::spectrum::Spectrum;
@@ -112,9 +112,7 @@ pub fn radiance(
         } else {
             let Some(hit) = hit else {
                 if !(depth == 1 && settings.hide_emitters) {
-                    for &i in &scene.infinite_lights {
-                        radiance += beta * scene.lights[i].escaped_radiance(ray.direction);
-                    }
+                    radiance += beta * escaped_light(scene, ray.direction, ray.origin, 1.0, false);
                 }
                 break;
             };
@@ -156,14 +154,8 @@ pub fn radiance(
             break;
         }
         depth += 1;
-        if depth > settings.rr_depth {
-            let q = roulette_probability(beta, eta_scale);
-            if q < 1.0 {
-                if q <= 0.0 || rng.next_f64() >= q {
-                    break;
-                }
-                beta = beta / q;
-            }
+        if depth > settings.rr_depth && !survives_roulette(&mut beta, eta_scale, rng) {
+            break;
         }
     }
     radiance

@@ -194,13 +194,11 @@ pub struct PathSettings {
     pub sampling: LightSampling,
     /// Volumetric integrators: also sample scattering distances equiangularly towards
     /// lights in optically thin homogeneous media (Kulla & Fajardo 2012), combined with
-    /// free-flight sampling by MIS. Default true.
-    #[serde(default = "default_true")]
+    /// free-flight sampling by MIS. Default false: it pays where a small light sits in a
+    /// thin medium (1.5x faster to equal error measured on a lamp in fog), not in the
+    /// foggy Cornell box (1.5x slower), see BENCHMARKS.md.
+    #[serde(default)]
     pub equiangular: bool,
-}
-
-fn default_true() -> bool {
-    true
 }
 
 fn default_max_depth() -> i32 {
@@ -217,7 +215,7 @@ impl Default for PathSettings {
             rr_depth: default_rr_depth(),
             hide_emitters: false,
             sampling: LightSampling::default(),
-            equiangular: true,
+            equiangular: false,
         }
     }
 }

@@ -1124,7 +1124,7 @@ impl<'a, 'i> Importer<'a, 'i> {
             rr_depth: rr_depth as u32,
             hide_emitters: p.boolean("hide_emitters")?.unwrap_or(false),
             sampling: LightSampling::Mis,
-            equiangular: true,
+            equiangular: false,
         }))
     }
 
