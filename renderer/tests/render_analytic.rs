@@ -6,46 +6,9 @@
 //! standard error the film itself measures (per-pixel sample variance / n).
 
 use std::f64::consts::PI;
-use std::path::Path;
 
-use microscatter_render::film::Film;
-use microscatter_render::render::{render, RenderSettings};
-use microscatter_render::scene::{parse_json, Scene};
-
-fn build(json: &str) -> Scene {
-    Scene::build(&parse_json(json).unwrap(), Path::new(".")).unwrap()
-}
-
-fn render_scene(scene: &Scene, spp: u32, seed: u64) -> Film {
-    render(
-        scene,
-        &RenderSettings {
-            spp,
-            seed,
-            time_budget: None,
-            progress: false,
-        },
-    )
-    .unwrap()
-    .film
-}
-
-/// Mean and standard error of the mean over the pixels in `pixels`, by channel,
-/// treating pixel means as independent samples of the same value.
-fn block_mean(film: &Film, pixels: &[(u32, u32)]) -> ([f64; 3], [f64; 3]) {
-    let mut mean = [0.0; 3];
-    let mut var = [0.0; 3];
-    for &(x, y) in pixels {
-        let m = film.mean(x, y);
-        let e = film.standard_error(x, y);
-        for c in 0..3 {
-            mean[c] += m[c];
-            var[c] += e[c] * e[c];
-        }
-    }
-    let n = pixels.len() as f64;
-    (mean.map(|m| m / n), var.map(|v| v.sqrt() / n))
-}
+mod common;
+use common::{block_mean, block_z_rms, build, render_scene};
 
 const FURNACE: &str = r#"{
   "version": 1,
@@ -276,32 +239,6 @@ fn images_do_not_depend_on_the_thread_count() {
     assert_eq!(one.pixels(), two.pixels());
 }
 
-/// z-scores of the difference of two independent renders, per 4x4 block: their RMS
-/// must be ~1 if both estimate the same image and the standard errors are honest.
-fn block_z_rms(a: &Film, b: &Film) -> f64 {
-    let bounds = a.bounds();
-    let mut sum = 0.0;
-    let mut n = 0;
-    for by in (0..bounds.height).step_by(4) {
-        for bx in (0..bounds.width).step_by(4) {
-            let pixels: Vec<(u32, u32)> = (by..by + 4)
-                .flat_map(|y| (bx..bx + 4).map(move |x| (x, y)))
-                .collect();
-            let (ma, ea) = block_mean(a, &pixels);
-            let (mb, eb) = block_mean(b, &pixels);
-            for c in 0..3 {
-                let s = (ea[c] * ea[c] + eb[c] * eb[c]).sqrt();
-                if s > 0.0 {
-                    let z = (ma[c] - mb[c]) / s;
-                    sum += z * z;
-                    n += 1;
-                }
-            }
-        }
-    }
-    (sum / n as f64).sqrt()
-}
-
 /// Two seeds, and the two estimators, agree within their noise on a closed box with
 /// interreflection, an area light, a small sphere light and a point light. 108 block
 /// z-scores: their RMS is 1 +- 0.14 (one sigma of a chi distribution with 108 dof)
@@ -312,7 +249,7 @@ fn seeds_and_estimators_agree_within_noise() {
     let scene = build(BOXED);
     let a = render_scene(&scene, 32, 1);
     let b = render_scene(&scene, 32, 2);
-    let z = block_z_rms(&a, &b);
+    let (z, _) = block_z_rms(&a, &b);
     assert!(z < 1.6, "two seeds: block z RMS {z}");
     let bsdf_only = build(&BOXED.replace(
         "\"max_depth\": 6",
@@ -334,7 +271,7 @@ fn seeds_and_estimators_agree_within_noise() {
         256,
         4,
     );
-    let z = block_z_rms(&mis, &bsdf);
+    let (z, _) = block_z_rms(&mis, &bsdf);
     assert!(z < 1.6, "MIS vs BSDF sampling: block z RMS {z}");
     drop(bsdf_only);
 }
