@@ -98,6 +98,31 @@ pub(crate) fn escaped_light(
     sum
 }
 
+/// The radiance the area light at `hit` (if the surface emits) sends back along the
+/// ray that found it, `direction`, from a path that left `prev_point`: weighted by
+/// `weight(light index, light, p_light)` when `mis`, `p_light` being the density with
+/// which next-event estimation from `prev_point` picks this point (pick probability
+/// times solid-angle density), else by 1.
+pub(crate) fn hit_emission(
+    scene: &Scene,
+    hit: &SurfaceInteraction,
+    direction: DVec3,
+    prev_point: DVec3,
+    mis: bool,
+    weight: impl FnOnce(usize, &Light, f64) -> f64,
+) -> Spectrum {
+    let Some(i) = scene.area_light(hit) else {
+        return Spectrum::ZERO;
+    };
+    let light = &scene.lights[i];
+    let le = light.emitted_radiance(hit.geometric_normal, -direction);
+    if le.is_black() || !mis {
+        return le;
+    }
+    let p_light = scene.light_sampler.pmf(i) * light.pdf_li(prev_point, direction, Some(hit));
+    le * weight(i, light, p_light)
+}
+
 /// Whether the shadow connection to a sampled light point is unblocked.
 fn unoccluded(scene: &Scene, hit: &SurfaceInteraction, wi: DVec3, target: &LightTarget) -> bool {
     match target {
@@ -145,21 +170,17 @@ pub fn radiance(
         };
 
         // Emission of the surface hit.
-        if let Some(i) = scene.area_light(&hit) {
-            if !(depth == 1 && settings.hide_emitters) {
-                let light = &scene.lights[i];
-                let le = light.emitted_radiance(hit.geometric_normal, -ray.direction);
-                if !le.is_black() {
-                    let w = if prev_specular || !nee {
-                        1.0
-                    } else {
-                        let p_light = scene.light_sampler.pmf(i)
-                            * light.pdf_li(prev_point, ray.direction, Some(&hit));
-                        power_heuristic(prev_pdf, p_light)
-                    };
-                    radiance += beta * le * w;
-                }
-            }
+        if !(depth == 1 && settings.hide_emitters) {
+            let mis = !prev_specular && nee;
+            radiance += beta
+                * hit_emission(
+                    scene,
+                    &hit,
+                    ray.direction,
+                    prev_point,
+                    mis,
+                    |_, _, p_light| power_heuristic(prev_pdf, p_light),
+                );
         }
 
         let material = scene.material(&hit);

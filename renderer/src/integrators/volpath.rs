@@ -56,7 +56,7 @@ use glam::DVec3;
 use microscatter::sampling::{Frame, Pcg32};
 
 use super::equiangular::RaySpan;
-use super::path::{escaped_light, power_heuristic, PathStats};
+use super::path::{escaped_light, hit_emission, power_heuristic, PathStats};
 use crate::geometry::{Ray, RaySegment, SurfaceInteraction, SurfacePoint};
 use crate::lights::{Light, LightSample, LightTarget};
 use crate::media::{Homogeneous, MediumKind, MediumPhase};
@@ -494,29 +494,18 @@ pub fn radiance(
             break;
         };
 
-        if let Some(i) = scene.area_light(&hit) {
-            if !(depth == 1 && settings.hide_emitters) {
-                let light = &scene.lights[i];
-                let le = light.emitted_radiance(hit.geometric_normal, -ray.direction);
-                if !le.is_black() {
-                    let w = if prev_specular || !nee {
-                        1.0
-                    } else {
-                        let p_light = scene.light_sampler.pmf(i)
-                            * light.pdf_li(prev_point, ray.direction, Some(&hit));
-                        match &prev_free_flight {
-                            Some(ff) => {
-                                let (y, n) = (hit.point, hit.geometric_normal);
-                                let g = area_factor(light, prev_point, y, n);
-                                let a_eq = equiangular_density(scene, i, &ff.span, y, n, ff.t);
-                                power3(ff.pdf * prev_pdf * g, ff.pdf * p_light * g, a_eq)
-                            }
-                            None => power_heuristic(prev_pdf, p_light),
-                        }
-                    };
-                    radiance += beta * le * w;
+        if !(depth == 1 && settings.hide_emitters) {
+            let mis = !prev_specular && nee;
+            let weight = |i: usize, light: &Light, p_light: f64| match &prev_free_flight {
+                Some(ff) => {
+                    let (y, n) = (hit.point, hit.geometric_normal);
+                    let g = area_factor(light, prev_point, y, n);
+                    let a_eq = equiangular_density(scene, i, &ff.span, y, n, ff.t);
+                    power3(ff.pdf * prev_pdf * g, ff.pdf * p_light * g, a_eq)
                 }
-            }
+                None => power_heuristic(prev_pdf, p_light),
+            };
+            radiance += beta * hit_emission(scene, &hit, ray.direction, prev_point, mis, weight);
         }
 
         let material = scene.material(&hit);

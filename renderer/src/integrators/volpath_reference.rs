@@ -20,7 +20,7 @@
 
 use microscatter::sampling::{Frame, Pcg32};
 
-use super::path::{escaped_light, PathStats};
+use super::path::{escaped_light, hit_emission, PathStats};
 use super::volpath::survives_roulette;
 use crate::geometry::Ray;
 use crate::scene::{PathSettings, Scene};
@@ -116,11 +116,9 @@ pub fn radiance(
                 }
                 break;
             };
-            if let Some(i) = scene.area_light(&hit) {
-                if !(depth == 1 && settings.hide_emitters) {
-                    radiance += beta
-                        * scene.lights[i].emitted_radiance(hit.geometric_normal, -ray.direction);
-                }
+            if !(depth == 1 && settings.hide_emitters) {
+                radiance += beta
+                    * hit_emission(scene, &hit, ray.direction, ray.origin, false, |_, _, _| 1.0);
             }
             let material = scene.material(&hit);
             if material.is_null() {
