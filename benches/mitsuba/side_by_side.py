@@ -64,7 +64,7 @@ def worker(job_path):
     import mitsuba as mi
 
     mi.set_variant(job["variant"])
-    scene = load_scene(mi, job["scene"], job.get("size"))
+    scene = load_scene(mi, job["scene"], job.get("size"), job.get("sampler"))
     results = []
     for depth in job["depths"]:
         integrator = mi.load_dict({"type": job.get("integrator", "path"), "max_depth": depth})
@@ -94,24 +94,32 @@ def worker(job_path):
         json.dump({"mitsuba_version": mi.__version__, "results": results}, f)
 
 
-def load_scene(mi, path, size=None):
-    """Load a Mitsuba XML scene; with `size` = (width, height), at that film size.
+def load_scene(mi, path, size=None, sampler=None):
+    """Load a Mitsuba XML scene; with `size` = (width, height), at that film size; with
+    `sampler`, with the sensor's sampler of that type (e.g. "ldsampler").
 
-    The film's `width`/`height` are replaced in a copy of the XML (the scene's
-    directory is put on Mitsuba's file resolver, so relative paths still resolve)."""
-    if not size:
+    The film's `width`/`height` and the sampler's type are replaced in a copy of the XML
+    (the scene's directory is put on Mitsuba's file resolver, so relative paths still
+    resolve)."""
+    if not size and not sampler:
         return mi.load_file(path)
     import xml.etree.ElementTree as ET
 
     root = ET.parse(path).getroot()
-    films = root.findall("./sensor/film")
-    if len(films) != 1:
-        raise SystemExit(f"{path}: --width/--height need exactly one <sensor><film>, found {len(films)}")
-    for name, value in zip(("width", "height"), size):
-        prop = films[0].find(f"integer[@name='{name}']")
-        if prop is None:
-            prop = ET.SubElement(films[0], "integer", {"name": name})
-        prop.set("value", str(value))
+    if size:
+        films = root.findall("./sensor/film")
+        if len(films) != 1:
+            raise SystemExit(f"{path}: --width/--height need exactly one <sensor><film>, found {len(films)}")
+        for name, value in zip(("width", "height"), size):
+            prop = films[0].find(f"integer[@name='{name}']")
+            if prop is None:
+                prop = ET.SubElement(films[0], "integer", {"name": name})
+            prop.set("value", str(value))
+    if sampler:
+        samplers = root.findall("./sensor/sampler")
+        if len(samplers) != 1:
+            raise SystemExit(f"{path}: --sampler needs exactly one <sensor><sampler>, found {len(samplers)}")
+        samplers[0].set("type", sampler)
     mi.Thread.thread().file_resolver().prepend(os.path.dirname(os.path.abspath(path)))
     return mi.load_string(ET.tostring(root, encoding="unicode"))
 
@@ -230,9 +238,18 @@ def build_ours(exe=None):
     return exe, None
 
 
-def run_ours(exe, scene, spp, depth, out, threads, seed, integrator="path", size=None):
+def ours_sampler(mitsuba_sampler):
+    """Our sampler for a Mitsuba sampler type (as the XML import maps them), or None."""
+    if mitsuba_sampler is None:
+        return None
+    return "independent" if mitsuba_sampler == "independent" else "sobol"
+
+
+def run_ours(exe, scene, spp, depth, out, threads, seed, integrator="path", size=None, sampler=None):
     cmd = [exe, "render", scene, "--spp", str(spp), "--out", out, "--max-depth", str(depth), "--seed", str(seed),
            "--integrator", integrator, "--quiet"]
+    if sampler:
+        cmd += ["--sampler", sampler]
     if size:
         cmd += ["--width", str(size[0]), "--height", str(size[1])]
     if threads:
@@ -330,6 +347,12 @@ def main():
     ap.add_argument("--skip-ours", action="store_true", help="do not run microscatter")
     ap.add_argument("--reanalyse", action="store_true",
                     help="render nothing: recompute errors and ratios from the images in out/summary.json")
+    ap.add_argument("--sampler", default=None,
+                    choices=("independent", "stratified", "multijitter", "orthogonal", "ldsampler"),
+                    help="Mitsuba sampler of the timed renders (default: the scene's); microscatter gets "
+                         "`independent` for `independent` and `sobol` for the others (the references keep the scene's)")
+    ap.add_argument("--reuse-reference", default=None, metavar="DIR",
+                    help="take the references of DIR/summary.json (same scene, size, depths) instead of rendering them")
     ap.add_argument("--out", default=os.path.join(HERE, "out"), help="output directory (default: out/)")
     args = ap.parse_args()
 
@@ -357,6 +380,8 @@ def main():
         "generator": "benches/mitsuba/side_by_side.py",
         "scene": os.path.relpath(scene, REPO),
         "integrator": args.integrator,
+        "sampler_mitsuba": args.sampler or "the scene's",
+        "sampler_ours": ours_sampler(args.sampler) or "the scene's",
         "ours_exe": args.ours_exe,
         "width": width,
         "height": height,
@@ -395,7 +420,7 @@ def main():
                 for d in depths
             }
             job = {"variant": variant, "tag": "timed", "scene": scene, "depths": depths, "renders": renders,
-                   "integrator": args.integrator, "size": size}
+                   "integrator": args.integrator, "size": size, "sampler": args.sampler}
             result, reason = run_worker(job, out_dir, not args.keep_kernel_cache)
             if result is None:
                 log(f"  {variant} FAILED ({reason}); continuing without it")
@@ -407,7 +432,19 @@ def main():
                 )
         # 2. The references.
         half = args.reference_spp // 2
+        if args.reuse_reference:
+            with open(os.path.join(args.reuse_reference, "summary.json")) as f:
+                old = json.load(f)
+            if (old["scene"], old["width"], old["height"]) != (summary["scene"], width, height):
+                raise SystemExit(f"--reuse-reference {args.reuse_reference}: another scene or size")
+            missing = [d for d in depths if str(d) not in old["references"]]
+            if missing:
+                raise SystemExit(f"--reuse-reference {args.reuse_reference}: no reference at depth {missing}")
+            summary["references"] = {str(d): old["references"][str(d)] for d in depths}
+            log(f"Reference: reused from {args.reuse_reference}")
         for variant in dict.fromkeys([args.reference_variant, "scalar_rgb"]):
+            if args.reuse_reference:
+                break
             log(f"Reference: {variant}, 2 x {half} spp per depth")
             renders = {
                 str(d): [(half, list(REFERENCE_SEEDS),
@@ -464,7 +501,8 @@ def main():
                     for _ in range(args.ours_repeat):
                         t, err = None, None
                         for cand in list(candidates):
-                            t, err = run_ours(exe, cand, s, d, out, args.threads, TEST_SEED, args.integrator, size)
+                            t, err = run_ours(exe, cand, s, d, out, args.threads, TEST_SEED, args.integrator, size,
+                                             ours_sampler(args.sampler))
                             if t is not None:
                                 candidates = [cand]  # keep the scene that works
                                 break

@@ -40,6 +40,8 @@ pub struct RenderInfo {
     pub seconds: f64,
     pub integrator: String,
     pub seed: u64,
+    /// The sampler (`independent` or `sobol`).
+    pub sampler: String,
     /// The scene file.
     pub scene: String,
     /// What `render --auto` chose, if it ran (`microscatterAuto` in the EXR header).
@@ -178,6 +180,12 @@ impl Film {
             Text::from("seed"),
             AttributeValue::Text(Text::from(info.seed.to_string().as_str())),
         );
+        if !info.sampler.is_empty() {
+            other.insert(
+                Text::from("sampler"),
+                AttributeValue::Text(Text::from(info.sampler.as_str())),
+            );
+        }
         other.insert(
             Text::from("scene"),
             AttributeValue::Text(Text::from(info.scene.as_str())),
@@ -391,6 +399,7 @@ mod tests {
             seconds: 0.5,
             integrator: "path".into(),
             seed: 7,
+            sampler: "independent".into(),
             scene: "test".into(),
             auto: Some("auto, tolerance 5.0 %: volpath".into()),
         };

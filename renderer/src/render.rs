@@ -1,9 +1,11 @@
 //! Rendering an image: tiles in parallel, passes of samples, budgets and progress.
 //!
 //! # Determinism
-//! Sample `s` of pixel `(x, y)` draws every random number from its own PCG32 stream,
-//! seeded by `(seed, s)` with the pixel index as the stream selector, so its value does
-//! not depend on which thread renders it or in what order. Each tile's film
+//! Sample `s` of pixel `(x, y)` draws every random number from its own sampler: with
+//! the `independent` sampler a PCG32 stream seeded by `(seed, s)` with the pixel index
+//! as the stream selector; with `sobol` the `s`-th Owen-scrambled Sobol' point of the
+//! pixel's stream (seeded by `seed` and the pixel). Either way its value does not
+//! depend on which thread renders it or in what order. Each tile's film
 //! accumulates its pixels' samples in sample order and tiles own disjoint pixels, so
 //! the image is bitwise identical for any thread count.
 //!
@@ -16,13 +18,13 @@
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use microscatter::sampling::Pcg32;
+use microscatter::sampling::{OwenSobol, Pcg32, Uniform};
 use rayon::prelude::*;
 
 use crate::film::{Film, PixelBounds};
 use crate::geometry::Ray;
 use crate::integrators::{path, volpath, volpath_reference, PathStats};
-use crate::scene::{IntegratorDescription, PathSettings, Scene};
+use crate::scene::{IntegratorDescription, PathSettings, SamplerKind, Scene};
 use crate::spectrum::Spectrum;
 
 /// Tile edge in pixels.
@@ -35,6 +37,8 @@ pub struct RenderSettings {
     pub spp: u32,
     /// Seed of every random number.
     pub seed: u64,
+    /// How each pixel's samples are placed.
+    pub sampler: SamplerKind,
     /// Stop after the pass during which this much time has passed.
     pub time_budget: Option<Duration>,
     /// Show a progress bar on standard error.
@@ -102,8 +106,44 @@ fn tiles(width: u32, height: u32) -> Vec<PixelBounds> {
     out
 }
 
+/// The uniform numbers of one camera sample.
+pub enum PixelSampler {
+    Independent(Pcg32),
+    Sobol(OwenSobol),
+}
+
+impl PixelSampler {
+    /// Sample `s` of pixel number `pixel` of a render seeded by `seed`.
+    pub fn new(kind: SamplerKind, seed: u64, pixel: u64, s: u32) -> PixelSampler {
+        match kind {
+            SamplerKind::Independent => {
+                PixelSampler::Independent(Pcg32::new(sample_seed(seed, s), pixel))
+            }
+            SamplerKind::Sobol => PixelSampler::Sobol(OwenSobol::new(seed, pixel, s)),
+        }
+    }
+}
+
+impl Uniform for PixelSampler {
+    #[inline]
+    fn next_f64(&mut self) -> f64 {
+        match self {
+            PixelSampler::Independent(r) => r.next_f64(),
+            PixelSampler::Sobol(s) => s.next_f64(),
+        }
+    }
+
+    #[inline]
+    fn next_2d(&mut self) -> [f64; 2] {
+        match self {
+            PixelSampler::Independent(r) => r.next_2d(),
+            PixelSampler::Sobol(s) => s.next_2d(),
+        }
+    }
+}
+
 /// An integrator's estimator of the radiance along a camera ray.
-type Estimator = fn(&Scene, &PathSettings, Ray, &mut Pcg32, &mut PathStats) -> Spectrum;
+type Estimator = fn(&Scene, &PathSettings, Ray, &mut PixelSampler, &mut PathStats) -> Spectrum;
 
 /// Render `scene` on the current rayon thread pool.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput, RenderError> {
@@ -157,7 +197,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput, 
                 for x in b.x0..b.x0 + b.width {
                     let pixel = y as u64 * width as u64 + x as u64;
                     for s in first..first + count {
-                        let mut rng = Pcg32::new(sample_seed(settings.seed, s), pixel);
+                        let mut rng = PixelSampler::new(settings.sampler, settings.seed, pixel, s);
                         let [jx, jy] = rng.next_2d();
                         let lens = rng.next_2d();
                         let ray = scene

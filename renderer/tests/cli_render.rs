@@ -625,3 +625,45 @@ fn errors_name_the_file_flag_or_value() {
     // Nothing was written by any of them.
     assert!(!dir.join("out").exists() || dir.files("out").is_empty());
 }
+
+/// `--sampler sobol` renders another image of the same scene (other noise), records the
+/// sampler in the EXR header, and warns that `--stderr` over-states its error.
+#[test]
+fn sampler_flag_chooses_the_sampler_and_is_recorded() {
+    let dir = TempDir::new("sampler");
+    let scene = cornell(&dir);
+    let (sobol, independent) = (dir.join("out/sobol.exr"), dir.join("out/independent.exr"));
+    let args = ["--width", "16", "--spp", "4"];
+    let out = render_ok(
+        &scene,
+        &[
+            &["--out", &s(&sobol), "--sampler", "sobol", "--stderr"],
+            &args[..],
+        ]
+        .concat(),
+    );
+    assert!(
+        text(&out.stderr).contains("over-states"),
+        "{}",
+        text(&out.stderr)
+    );
+    let out = render_ok(&scene, &[&["--out", &s(&independent)], &args[..]].concat());
+    assert!(!text(&out.stderr).contains("over-states"));
+    assert_eq!(header_text(&sobol, "sampler"), "sobol");
+    assert_eq!(header_text(&independent, "sampler"), "independent");
+    assert_ne!(image(&sobol).pixels, image(&independent).pixels);
+    let err = run(&[
+        "render",
+        &s(&scene),
+        "--sampler",
+        "halton",
+        "--out",
+        "x.exr",
+    ]);
+    assert!(!err.status.success());
+    assert!(
+        text(&err.stderr).contains("halton"),
+        "{}",
+        text(&err.stderr)
+    );
+}

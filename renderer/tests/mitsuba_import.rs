@@ -10,7 +10,7 @@ use microscatter_render::scene::{
     load_description, parse_json, to_json, CameraDescription, ColorValue, ConductorIndex,
     DistributionName, EmitterDescription, IntegratorDescription, LightDescription, LightSampling,
     MaterialDescription, MediumDescription, PathSettings, PhaseDescription, SamplerDescription,
-    SceneDescription, SceneError, ShapeCommon, ShapeDescription, TransformStep,
+    SamplerKind, SceneDescription, SceneError, ShapeCommon, ShapeDescription, TransformStep,
 };
 
 const CORNELL: &str = include_str!("data/mitsuba/cornell.xml");
@@ -314,7 +314,12 @@ fn expected_cornell() -> SceneDescription {
             equiangular: false,
             refracted_nee: true,
         }),
-        sampler: SamplerDescription { spp: 16, seed: 7 },
+        // `stratified` in the file: Mitsuba's stratified samplers become ours, `sobol`.
+        sampler: SamplerDescription {
+            kind: SamplerKind::Sobol,
+            spp: 16,
+            seed: 7,
+        },
         materials,
         media,
         shapes,
@@ -415,7 +420,14 @@ fn mitsuba_defaults_are_written_explicitly() {
         })
     );
     // No sampler: Mitsuba's independent sampler, 4 samples.
-    assert_eq!(scene.sampler, SamplerDescription { spp: 4, seed: 0 });
+    assert_eq!(
+        scene.sampler,
+        SamplerDescription {
+            kind: SamplerKind::Independent,
+            spp: 4,
+            seed: 0
+        }
+    );
     let CameraDescription::Perspective {
         eye,
         look_at,
@@ -772,6 +784,7 @@ fn defaults_are_substituted_as_mitsuba_does() {
     assert_eq!(
         import.scene.sampler,
         SamplerDescription {
+            kind: SamplerKind::Independent,
             spp: 1024,
             seed: 32
         }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use microscatter_render::render::{render, RenderSettings};
 use microscatter_render::scene::{
-    load_description, CameraDescription, MediumDescription, PhaseDescription, Scene,
+    load_description, CameraDescription, MediumDescription, PhaseDescription, SamplerKind, Scene,
 };
 
 fn scene_path(name: &str) -> PathBuf {
@@ -29,6 +29,7 @@ fn pixels(scene: &Scene, spp: u32) -> Vec<[f64; 3]> {
     let settings = RenderSettings {
         spp,
         seed: 11,
+        sampler: SamplerKind::Independent,
         time_budget: None,
         progress: false,
     };

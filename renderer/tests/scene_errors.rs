@@ -9,7 +9,8 @@ use serde_json::{json, Value};
 
 use microscatter_render::render::{render, RenderSettings};
 use microscatter_render::scene::{
-    parse_json, Scene, SceneDescription, SceneError, ShapeCommon, ShapeDescription, TransformStep,
+    parse_json, SamplerKind, Scene, SceneDescription, SceneError, ShapeCommon, ShapeDescription,
+    TransformStep,
 };
 
 fn fixtures() -> PathBuf {
@@ -60,6 +61,7 @@ fn settings(spp: u32) -> RenderSettings {
     RenderSettings {
         spp,
         seed: 1,
+        sampler: SamplerKind::Independent,
         time_budget: None,
         progress: false,
     }

@@ -13,7 +13,7 @@ use clap::{Args, ValueEnum};
 use microscatter_render::film::RenderInfo;
 use microscatter_render::render::{render, RenderOutput, RenderSettings};
 use microscatter_render::scene::{
-    load_description, CameraDescription, IntegratorDescription, LightSampling, Scene,
+    load_description, CameraDescription, IntegratorDescription, LightSampling, SamplerKind, Scene,
 };
 
 use super::CliResult;
@@ -45,6 +45,14 @@ pub enum SamplingName {
     Bsdf,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SamplerName {
+    /// Independent random numbers (PCG32): the stderr layer is an honest error estimate.
+    Independent,
+    /// Owen-scrambled Sobol' points: faster convergence; the stderr layer over-states the error.
+    Sobol,
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
     /// The scene: a microscatter `.json` file or a Mitsuba 3 `.xml` file.
@@ -67,6 +75,9 @@ pub struct RenderArgs {
     /// Seed (default: the scene's).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Sample placement (default: the scene's `sampler.type`, itself `independent` by default).
+    #[arg(long, value_enum)]
+    pub sampler: Option<SamplerName>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -212,6 +223,12 @@ pub fn run(args: RenderArgs) -> CliResult {
     if let Some(seed) = args.seed {
         desc.sampler.seed = seed;
     }
+    if let Some(s) = args.sampler {
+        desc.sampler.kind = match s {
+            SamplerName::Independent => SamplerKind::Independent,
+            SamplerName::Sobol => SamplerKind::Sobol,
+        };
+    }
     let CameraDescription::Perspective { width, height, .. } = &mut desc.camera;
     match (args.width, args.height) {
         (Some(w), Some(h)) => (*width, *height) = (w, h),
@@ -244,6 +261,13 @@ pub fn run(args: RenderArgs) -> CliResult {
     } else {
         None
     };
+    if args.stderr && desc.sampler.kind == SamplerKind::Sobol {
+        eprintln!(
+            "warning: --stderr with the sobol sampler: the per-pixel sample variance \
+             over-states the error of a low-discrepancy render (use --sampler independent \
+             for standard errors and diff z-scores)"
+        );
+    }
     let time_budget = match args.time {
         Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
         Some(t) => return Err(format!("--time: {t} must be a positive number of seconds")),
@@ -262,6 +286,7 @@ pub fn run(args: RenderArgs) -> CliResult {
             desc.sampler.spp
         },
         seed: desc.sampler.seed,
+        sampler: desc.sampler.kind,
         time_budget,
         progress: !args.quiet && !args.json,
     };
@@ -292,6 +317,7 @@ pub fn run(args: RenderArgs) -> CliResult {
             scene.integrator.settings().sampling
         ),
         seed: desc.sampler.seed,
+        sampler: desc.sampler.kind.name().to_string(),
         scene: args.scene.display().to_string(),
         auto: auto.clone(),
     };

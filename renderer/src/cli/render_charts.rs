@@ -16,7 +16,8 @@ use std::path::{Path, PathBuf};
 use microscatter::plot::{Chart, LegendPosition, Scale, Series};
 use microscatter_render::render::{render, RenderSettings};
 use microscatter_render::scene::{
-    load_description, CameraDescription, IntegratorDescription, Scene, SceneDescription,
+    load_description, CameraDescription, IntegratorDescription, SamplerKind, Scene,
+    SceneDescription,
 };
 
 /// One estimator of the study.
@@ -42,10 +43,19 @@ fn reference(desc: &mut SceneDescription) {
     desc.integrator = IntegratorDescription::VolpathReference(s);
 }
 
-const ESTIMATORS: [Estimator; 3] = [
+fn volpath_sobol(desc: &mut SceneDescription) {
+    volpath(desc);
+    desc.sampler.kind = SamplerKind::Sobol;
+}
+
+const ESTIMATORS: [Estimator; 4] = [
     Estimator {
         name: "volpath (NEE + MIS)",
         set: volpath,
+    },
+    Estimator {
+        name: "volpath, sobol sampler",
+        set: volpath_sobol,
     },
     Estimator {
         name: "volpath with equiangular sampling",
@@ -73,6 +83,7 @@ fn run(
         &RenderSettings {
             spp,
             seed,
+            sampler: desc.sampler.kind,
             time_budget: None,
             progress: false,
         },

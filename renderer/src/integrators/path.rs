@@ -35,7 +35,7 @@ use std::f64::consts::FRAC_1_PI;
 use glam::DVec3;
 use microscatter::bsdf::lambertian::sample_cosine_hemisphere;
 use microscatter::fresnel;
-use microscatter::sampling::{Frame, Pcg32};
+use microscatter::sampling::{Frame, Uniform};
 
 use super::subsurface::ScatteringOrigin;
 use super::volpath::{refracted_emission_weight, refracted_escape};
@@ -149,7 +149,7 @@ pub fn radiance(
     scene: &Scene,
     settings: &PathSettings,
     mut ray: Ray,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let max_depth = if settings.max_depth < 0 {
@@ -400,7 +400,7 @@ fn diffusion_next_event(
     xi: &SurfaceInteraction,
     ni: DVec3,
     lobe: impl Fn(DVec3) -> Spectrum,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let Some((i, pick, u)) = scene.light_sampler.pick(rng) else {
@@ -430,7 +430,7 @@ fn diffusion_next_event(
 /// Russian roulette as Mitsuba's `path`: continue with probability
 /// `min(0.95, max_c beta_c eta^2)`, dividing `beta` by it; `false` if the path ends.
 #[inline]
-fn roulette(beta: &mut Spectrum, eta_scale: f64, rng: &mut Pcg32) -> bool {
+fn roulette(beta: &mut Spectrum, eta_scale: f64, rng: &mut impl Uniform) -> bool {
     let q = (beta.max_value() * eta_scale).min(0.95);
     if q <= 0.0 || rng.next_f64() >= q {
         return false;

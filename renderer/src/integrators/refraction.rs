@@ -485,7 +485,7 @@ pub fn solid_angle_per_solid_angle(sphere: &RefractingSphere, x: DVec3, w: DVec3
 #[cfg(test)]
 mod tests {
     use super::*;
-    use microscatter::sampling::{Frame, Pcg32};
+    use microscatter::sampling::{Frame, Pcg32, Uniform};
 
     fn sphere() -> RefractingSphere {
         RefractingSphere {
@@ -495,7 +495,7 @@ mod tests {
         }
     }
 
-    fn uniform_direction(rng: &mut Pcg32) -> DVec3 {
+    fn uniform_direction(rng: &mut impl Uniform) -> DVec3 {
         let z = 1.0 - 2.0 * rng.next_f64();
         let r = (1.0 - z * z).max(0.0).sqrt();
         let phi = std::f64::consts::TAU * rng.next_f64();

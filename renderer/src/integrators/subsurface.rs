@@ -110,7 +110,7 @@ use microscatter::diffusion::{
     DiffusionModel, ModelKind, RadialProfile, RadiusSampler, SingleScattering,
 };
 use microscatter::fresnel;
-use microscatter::sampling::{Frame, Pcg32};
+use microscatter::sampling::{Frame, Uniform};
 
 use super::path::{unoccluded, PathStats};
 use super::volpath::{refracted_next_event, RefractedOrigin};
@@ -269,7 +269,7 @@ impl SubsurfaceObject {
         xo: &SurfaceInteraction,
         frame: &Frame,
         wo: DVec3,
-        rng: &mut Pcg32,
+        rng: &mut impl Uniform,
         stats: &mut PathStats,
     ) -> Option<ScatteringVertex<'s>> {
         let hero = ((rng.next_f64() * 3.0) as usize).min(2);
@@ -318,7 +318,7 @@ impl SubsurfaceObject {
         &self,
         scene: &Scene,
         v: &ScatteringVertex,
-        rng: &mut Pcg32,
+        rng: &mut impl Uniform,
         stats: &mut PathStats,
     ) -> Spectrum {
         if let ObjectShape::Sphere(_) = self.shape {
@@ -341,7 +341,7 @@ impl SubsurfaceObject {
         &self,
         scene: &Scene,
         v: &ScatteringVertex,
-        rng: &mut Pcg32,
+        rng: &mut impl Uniform,
         stats: &mut PathStats,
     ) -> Spectrum {
         let Some((i, pick, u)) = scene.light_sampler.pick(rng) else {
@@ -394,7 +394,7 @@ impl SubsurfaceObject {
         &self,
         scene: &'s Scene,
         v: &mut ScatteringVertex,
-        rng: &mut Pcg32,
+        rng: &mut impl Uniform,
         stats: &mut PathStats,
     ) -> Option<ScatteringExit<'s>> {
         let s = v
@@ -495,7 +495,7 @@ impl SubsurfaceObject {
         &self,
         scene: &Scene,
         xo: &SurfaceInteraction,
-        rng: &mut Pcg32,
+        rng: &mut impl Uniform,
         stats: &mut PathStats,
     ) -> Option<(SurfaceInteraction, f64)> {
         let frame = Frame::from_normal(xo.geometric_normal);

@@ -72,7 +72,7 @@
 use glam::DVec3;
 use microscatter::bsdf::Lobe;
 use microscatter::fresnel;
-use microscatter::sampling::{Frame, Pcg32};
+use microscatter::sampling::{Frame, Uniform};
 
 use super::equiangular::RaySpan;
 use super::path::{escaped_light, hit_emission, power_heuristic, PathStats};
@@ -196,7 +196,7 @@ pub fn roulette_probability(beta: Spectrum, eta_scale: f64) -> f64 {
 /// Russian roulette with [`roulette_probability`]: `false` if the path ends, else
 /// `beta` is divided by the continuation probability (when it is below 1).
 #[inline]
-pub fn survives_roulette(beta: &mut Spectrum, eta_scale: f64, rng: &mut Pcg32) -> bool {
+pub fn survives_roulette(beta: &mut Spectrum, eta_scale: f64, rng: &mut impl Uniform) -> bool {
     let q = roulette_probability(*beta, eta_scale);
     if q >= 1.0 {
         return true;
@@ -263,7 +263,7 @@ fn transmittance(
     origin: Origin,
     sample: &LightSample,
     mut medium: Option<u32>,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let mut tr = Spectrum::ONE;
@@ -302,7 +302,7 @@ fn next_event(
     medium_towards: impl Fn(DVec3) -> Option<u32>,
     scattering: impl Fn(DVec3) -> (Spectrum, f64),
     free_flight: Option<&FreeFlightVertex>,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let Some((i, pick, u)) = scene.light_sampler.pick(rng) else {
@@ -330,7 +330,7 @@ fn light_connection(
     medium_towards: impl Fn(DVec3) -> Option<u32>,
     scattering: impl Fn(DVec3) -> (Spectrum, f64),
     free_flight: Option<&FreeFlightVertex>,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let light: &Light = &scene.lights[i];
@@ -385,7 +385,7 @@ pub(crate) fn refracted_next_event(
     phase: &MediumPhase,
     ratios: Spectrum,
     free_flight: Option<&FreeFlightVertex>,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let Some((i, pick, u)) = scene.light_sampler.pick(rng) else {
@@ -578,7 +578,7 @@ fn equiangular_event(
     span: &RaySpan,
     beta: Spectrum,
     ratios: Spectrum,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> (Spectrum, f64) {
     let none = (Spectrum::ZERO, 0.0);
@@ -649,7 +649,7 @@ pub fn radiance(
     scene: &Scene,
     settings: &PathSettings,
     mut ray: Ray,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let max_depth = if settings.max_depth < 0 {
@@ -971,7 +971,7 @@ mod equiangular_tests {
             t_max: 4.0,
         };
         let exact = quadrature(&span, 0.5);
-        let mut rng = Pcg32::new(5, 6);
+        let mut rng = microscatter::sampling::Pcg32::new(5, 6);
         let mut stats = PathStats::default();
         let n = 200_000;
         let mut sum = 0.0;

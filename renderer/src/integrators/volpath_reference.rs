@@ -18,7 +18,7 @@
 //! It is slow where light is small and unbiased everywhere: a second estimator of the
 //! same integral.
 
-use microscatter::sampling::{Frame, Pcg32};
+use microscatter::sampling::{Frame, Uniform};
 
 use super::path::{escaped_light, hit_emission, PathStats};
 use super::volpath::survives_roulette;
@@ -40,7 +40,14 @@ enum Flight {
 }
 
 /// Analog delta tracking in channel `c` along `ray` up to `t_max` in medium `m`.
-fn delta_track(scene: &Scene, m: u32, c: usize, ray: &Ray, t_max: f64, rng: &mut Pcg32) -> Flight {
+fn delta_track(
+    scene: &Scene,
+    m: u32,
+    c: usize,
+    ray: &Ray,
+    t_max: f64,
+    rng: &mut impl Uniform,
+) -> Flight {
     let medium = &scene.media[m as usize];
     let majorant = medium.majorant();
     if majorant <= 0.0 {
@@ -70,7 +77,7 @@ pub fn radiance(
     scene: &Scene,
     settings: &PathSettings,
     mut ray: Ray,
-    rng: &mut Pcg32,
+    rng: &mut impl Uniform,
     stats: &mut PathStats,
 ) -> Spectrum {
     let max_depth = if settings.max_depth < 0 {

@@ -133,13 +133,30 @@ impl LightSampler {
     }
 
     /// A light for next-event estimation, its probability and the two uniforms for its
-    /// point, drawn from `rng` in that order whatever is done with them (so every
-    /// integrator's light choice consumes the same three numbers).
+    /// point, from one 2-D draw of `rng` whatever is done with it (so every
+    /// integrator's light choice consumes the same request).
+    ///
+    /// The first number chooses the light and is then rescaled to `[0, 1)` within the
+    /// light's CDF interval, `(u_0 - cdf_i) / pmf_i`, to serve as the point's first
+    /// coordinate: given the light it is uniform and independent of `u_1`, and a
+    /// stratified pair stays stratified over each light (a quad of two triangles
+    /// receives half of a (0, 2)-net each, not two random halves), which is what a
+    /// low-discrepancy sampler needs.
     #[inline]
-    pub fn pick(&self, rng: &mut microscatter::sampling::Pcg32) -> Option<(usize, f64, [f64; 2])> {
-        let u_light = rng.next_f64();
-        let u = rng.next_2d();
-        self.sample(u_light).map(|(i, pick)| (i, pick, u))
+    pub fn pick(
+        &self,
+        rng: &mut impl microscatter::sampling::Uniform,
+    ) -> Option<(usize, f64, [f64; 2])> {
+        let [u0, u1] = rng.next_2d();
+        self.sample(u0).map(|(i, pick)| {
+            let (lo, width) = (self.cdf[i], self.cdf[i + 1] - self.cdf[i]);
+            let r = if width > 0.0 {
+                ((u0 - lo) / width).clamp(0.0, ONE_MINUS_EPSILON)
+            } else {
+                0.0
+            };
+            (i, pick, [r, u1])
+        })
     }
 
     /// The probability of choosing light `index` (0 for indices out of range).
@@ -147,6 +164,9 @@ impl LightSampler {
         self.pmf.get(index).copied().unwrap_or(0.0)
     }
 }
+
+/// The largest `f64` below 1.
+const ONE_MINUS_EPSILON: f64 = 1.0 - f64::EPSILON / 2.0;
 
 /// `max_n int L max(0, n . w) dw` at `x` over 26 receiver normals, by the light's own
 /// `sample_li` on an 8 x 8 grid (luminance; no visibility).

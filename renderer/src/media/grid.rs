@@ -26,7 +26,7 @@
 //! unbiased estimate for every channel at once.
 
 use glam::DVec3;
-use microscatter::sampling::Pcg32;
+use microscatter::sampling::Uniform;
 
 use super::homogeneous::{channel_probabilities, dot};
 use super::MediumEvent;
@@ -162,7 +162,13 @@ impl GridMedium {
 
     /// Sample where light travelling along `ray` (unit direction) up to `t_max`
     /// interacts, for a path of throughput `beta` (see the [module docs](self)).
-    pub fn sample(&self, ray: &Ray, t_max: f64, beta: Spectrum, rng: &mut Pcg32) -> MediumEvent {
+    pub fn sample(
+        &self,
+        ray: &Ray,
+        t_max: f64,
+        beta: Spectrum,
+        rng: &mut impl Uniform,
+    ) -> MediumEvent {
         let pass = MediumEvent {
             scatter: None,
             weight: Spectrum::ONE,
@@ -211,7 +217,7 @@ impl GridMedium {
 
     /// An unbiased estimate of the transmittance along `ray` up to `t_max` (ratio
     /// tracking).
-    pub fn transmittance(&self, ray: &Ray, t_max: f64, rng: &mut Pcg32) -> Spectrum {
+    pub fn transmittance(&self, ray: &Ray, t_max: f64, rng: &mut impl Uniform) -> Spectrum {
         if self.majorant <= 0.0 {
             return Spectrum::ONE;
         }
@@ -277,7 +283,7 @@ mod tests {
     #[test]
     fn ratio_tracking_of_a_uniform_grid_averages_to_beer_lambert() {
         let g = uniform(0.7);
-        let mut rng = Pcg32::new(3, 4);
+        let mut rng = microscatter::sampling::Pcg32::new(3, 4);
         let ray = Ray::new(DVec3::new(-1.0, 0.5, 0.5), DVec3::X);
         let n = 100_000;
         let mut sum = Spectrum::ZERO;

@@ -23,7 +23,7 @@
 //! carries no more energy is not sampled), with a uniform floor so every channel that
 //! still carries energy keeps a non-zero probability.
 
-use microscatter::sampling::Pcg32;
+use microscatter::sampling::Uniform;
 
 use super::MediumEvent;
 use crate::spectrum::Spectrum;
@@ -76,7 +76,7 @@ impl Homogeneous {
 
     /// Sample where light travelling up to `t_max` (possibly infinite) interacts, for a
     /// path of throughput `beta` (see the [module docs](self)).
-    pub fn sample(&self, t_max: f64, beta: Spectrum, rng: &mut Pcg32) -> MediumEvent {
+    pub fn sample(&self, t_max: f64, beta: Spectrum, rng: &mut impl Uniform) -> MediumEvent {
         let w = channel_probabilities(beta);
         let k = pick(w, rng.next_f64());
         let s = self.sigma_t[k];
@@ -127,7 +127,7 @@ impl Homogeneous {
         t_max: f64,
         hero: usize,
         r: &mut Spectrum,
-        rng: &mut Pcg32,
+        rng: &mut impl Uniform,
     ) -> MediumEvent {
         let s = self.sigma_t[hero];
         let u = rng.next_f64();
@@ -198,7 +198,7 @@ mod tests {
         // exact per-channel path integral: for two flights in a row up to t_max, the
         // probability-weighted mean of passing twice is T_c(t_max)^2.
         let m = Homogeneous::new(Spectrum::rgb(0.3, 1.0, 2.5), Spectrum::rgb(0.05, 0.1, 0.4));
-        let mut rng = Pcg32::new(11, 12);
+        let mut rng = microscatter::sampling::Pcg32::new(11, 12);
         let n = 400_000;
         let mut sum = Spectrum::ZERO;
         let mut max_weight: f64 = 0.0;
@@ -237,7 +237,7 @@ mod tests {
     #[test]
     fn grey_media_weigh_scattering_by_the_albedo() {
         let m = Homogeneous::new(Spectrum::splat(0.6), Spectrum::splat(0.4));
-        let mut rng = Pcg32::new(1, 2);
+        let mut rng = microscatter::sampling::Pcg32::new(1, 2);
         for _ in 0..100 {
             let e = m.sample(2.0, Spectrum::ONE, &mut rng);
             match e.scatter {
@@ -256,7 +256,7 @@ mod tests {
     fn the_mean_weight_of_passing_is_the_transmittance() {
         // E[weight * 1{pass}] = e^{-sigma_c t_max} for every channel.
         let m = Homogeneous::new(Spectrum::rgb(0.2, 1.0, 3.0), Spectrum::rgb(0.1, 0.0, 0.5));
-        let mut rng = Pcg32::new(7, 3);
+        let mut rng = microscatter::sampling::Pcg32::new(7, 3);
         let n = 200_000;
         let mut sum = Spectrum::ZERO;
         for _ in 0..n {

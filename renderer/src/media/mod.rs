@@ -27,7 +27,7 @@ use std::path::Path;
 
 use glam::DVec3;
 use microscatter::medium::MediumTable;
-use microscatter::sampling::Pcg32;
+use microscatter::sampling::Uniform;
 
 pub use grid::GridMedium;
 pub use homogeneous::Homogeneous;
@@ -72,7 +72,13 @@ impl Medium {
     /// Sample a free flight along `ray` (unit direction) up to `t_max` (the next
     /// surface; infinite if there is none) for a path of throughput `beta`.
     #[inline]
-    pub fn sample(&self, ray: &Ray, t_max: f64, beta: Spectrum, rng: &mut Pcg32) -> MediumEvent {
+    pub fn sample(
+        &self,
+        ray: &Ray,
+        t_max: f64,
+        beta: Spectrum,
+        rng: &mut impl Uniform,
+    ) -> MediumEvent {
         match &self.kind {
             MediumKind::Homogeneous(m) => m.sample(t_max, beta, rng),
             MediumKind::Grid(m) => m.sample(ray, t_max, beta, rng),
@@ -82,7 +88,7 @@ impl Medium {
     /// The transmittance along `ray` up to `t_max` (exact for homogeneous media, an
     /// unbiased estimate for grids).
     #[inline]
-    pub fn transmittance(&self, ray: &Ray, t_max: f64, rng: &mut Pcg32) -> Spectrum {
+    pub fn transmittance(&self, ray: &Ray, t_max: f64, rng: &mut impl Uniform) -> Spectrum {
         match &self.kind {
             MediumKind::Homogeneous(m) => m.transmittance(t_max),
             MediumKind::Grid(m) => m.transmittance(ray, t_max, rng),

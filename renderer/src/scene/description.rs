@@ -377,16 +377,45 @@ pub enum LightSampling {
     Bsdf,
 }
 
-/// Samples per pixel and the seed.
+/// Samples per pixel, the seed, and how the samples are placed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SamplerDescription {
+    /// `"independent"` (default) or `"sobol"`.
+    #[serde(default, rename = "type")]
+    pub kind: SamplerKind,
     /// Samples per pixel. Default 64.
     #[serde(default = "default_spp")]
     pub spp: u32,
     /// Seed of every random number the render draws. Default 0.
     #[serde(default)]
     pub seed: u64,
+}
+
+/// How a pixel's samples are placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplerKind {
+    /// Independent uniform numbers (PCG32), as Mitsuba's `independent`: the per-pixel
+    /// sample variance is an honest estimate of the pixel's error (the `stderr` layer,
+    /// `microscatter diff`'s z-scores).
+    #[default]
+    Independent,
+    /// Owen-scrambled Sobol' points ([`microscatter::sampling::OwenSobol`]): every
+    /// request of a path (pixel position, lens, light, BSDF, ...) is stratified over the
+    /// pixel's samples, so images converge faster; the `stderr` layer then over-states
+    /// the error.
+    Sobol,
+}
+
+impl SamplerKind {
+    /// The name in scene files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SamplerKind::Independent => "independent",
+            SamplerKind::Sobol => "sobol",
+        }
+    }
 }
 
 fn default_spp() -> u32 {
@@ -396,6 +425,7 @@ fn default_spp() -> u32 {
 impl Default for SamplerDescription {
     fn default() -> Self {
         SamplerDescription {
+            kind: SamplerKind::Independent,
             spp: default_spp(),
             seed: 0,
         }

@@ -17,7 +17,7 @@
 //! | `sensor` | `perspective` | `float fov`, `string fov_axis` (`"x"`), `string focal_length` (`"50mm"`, when there is no `fov`), `float near_clip`/`far_clip` (ignored), `transform to_world` | `camera` |
 //! | `film` (in the sensor) | `hdrfilm` | `integer width` (768), `integer height` (576), `string pixel_format`/`component_format`/`file_format` (ignored) | camera `width`, `height` |
 //! | `rfilter` (in the film) | `box` | — | our box pixel filter |
-//! | `sampler` (in the sensor) | `independent`, `stratified`, `multijitter`, `orthogonal`, `ldsampler` | `integer sample_count` (4), `integer seed` (0) | `sampler.spp`, `sampler.seed` |
+//! | `sampler` (in the sensor) | `independent`, `stratified`, `multijitter`, `orthogonal`, `ldsampler` | `integer sample_count` (4), `integer seed` (0) | `sampler.type`, `sampler.spp`, `sampler.seed` |
 //! | `bsdf` | `diffuse` | colour `reflectance` (0.5) | `diffuse` |
 //! | | `twosided` | one nested `bsdf` or `ref` | `twosided` |
 //! | | `dielectric` | `int_ior` (`"bk7"`), `ext_ior` (`"air"`): a float or a named index | `dielectric` |
@@ -72,8 +72,11 @@
 //! - **Pixel filter.** We have only a box filter. A film without `rfilter` (or a sensor
 //!   without a film) would use Mitsuba's gaussian: imported with the box filter and a
 //!   warning.
-//! - **Samplers.** Every Mitsuba sampler becomes our sampler with the same sample count
-//!   and seed: the expected image is the same, the noise is not.
+//! - **Samplers.** `independent` becomes our `independent` sampler, and Mitsuba's
+//!   stratified samplers (`stratified`, `multijitter`, `orthogonal`, `ldsampler`) our
+//!   `sobol` (Owen-scrambled Sobol' points, the closest to `ldsampler`'s scrambled
+//!   (0, 2)-sequences), with the same sample count and seed: the expected image is the
+//!   same, the noise is not.
 //! - **Named values.** Named indices of refraction become numbers (Mitsuba's table, see
 //!   `NAMED_IORS`). Conductor presets `Au`, `Ag`, `Cu`, `Al` become our metals `gold`,
 //!   `silver`, `copper`, `aluminium`, whose indices are taken at the RGB band centres
@@ -122,8 +125,8 @@ use roxmltree::{Document, Node};
 use super::{
     CameraDescription, ColorValue, ConductorIndex, DistributionName, EmitterDescription,
     IntegratorDescription, LightDescription, LightSampling, MaterialDescription, MediumDescription,
-    PathSettings, PhaseDescription, SamplerDescription, SceneDescription, SceneError, ShapeCommon,
-    ShapeDescription, TransformStep, VolumeData, SCENE_VERSION,
+    PathSettings, PhaseDescription, SamplerDescription, SamplerKind, SceneDescription, SceneError,
+    ShapeCommon, ShapeDescription, TransformStep, VolumeData, SCENE_VERSION,
 };
 
 /// A Mitsuba scene converted to our description, with what the conversion noticed.
@@ -1268,7 +1271,11 @@ impl<'a, 'i> Importer<'a, 'i> {
             focus_distance: None,
             medium: None,
         };
-        let sampler = sampler.unwrap_or(SamplerDescription { spp: 4, seed: 0 });
+        let sampler = sampler.unwrap_or(SamplerDescription {
+            kind: SamplerKind::Independent,
+            spp: 4,
+            seed: 0,
+        });
         Ok((camera, sampler))
     }
 
@@ -1360,7 +1367,13 @@ impl<'a, 'i> Importer<'a, 'i> {
             Some(v) => u64::try_from(v)
                 .map_err(|_| p.error("seed", format!("seed = {v}: must be >= 0")))?,
         };
-        Ok(SamplerDescription { spp, seed })
+        // Our one stratified sampler stands for Mitsuba's four.
+        let kind = if ty == "independent" {
+            SamplerKind::Independent
+        } else {
+            SamplerKind::Sobol
+        };
+        Ok(SamplerDescription { kind, spp, seed })
     }
 
     // ---------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use microscatter_render::film::Film;
 use microscatter_render::render::{render, RenderSettings};
-use microscatter_render::scene::{parse_json, Scene};
+use microscatter_render::scene::{parse_json, SamplerKind, Scene};
 
 /// Parse and build `json` (relative paths against the working directory); panics with
 /// the error and the scene.
@@ -18,11 +18,17 @@ pub fn build(json: &str) -> Scene {
 /// Render at `spp` with `seed` on the current thread pool, no progress bar; asserts
 /// that no sample was NaN or infinite.
 pub fn render_scene(scene: &Scene, spp: u32, seed: u64) -> Film {
+    render_scene_with(scene, spp, seed, SamplerKind::Independent)
+}
+
+/// [`render_scene`] with the sampler `sampler`.
+pub fn render_scene_with(scene: &Scene, spp: u32, seed: u64, sampler: SamplerKind) -> Film {
     let film = render(
         scene,
         &RenderSettings {
             spp,
             seed,
+            sampler,
             time_budget: None,
             progress: false,
         },
