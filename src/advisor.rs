@@ -7,7 +7,7 @@
 //!
 //! | criterion | cheap | exact | measured by |
 //! |---|---|---|---|
-//! | transport | a diffusion BSSRDF ([`Transport::Diffusion`]) | volumetric path tracing | the brute-force random walk ([`crate::diffusion::reference`]) in a slab of the object's thickness with the medium's own coefficients, against every diffusion model |
+//! | transport | a diffusion BSSRDF ([`Transport::Diffusion`]) | volumetric path tracing | the brute-force random walk with the medium's own coefficients in the object itself if it is a sphere ([`crate::diffusion::sphere_walk`](mod@crate::diffusion::sphere_walk)), else in a slab of its thickness ([`crate::diffusion::reference`]), against every diffusion model as the renderer renders it on that shape |
 //! | phase | Henyey-Greenstein with the band's `g` | the band-averaged Mie table | the walk's share of singly scattered light times the L1 distance of HG from the table |
 //! | colour | RGB band-averaged coefficients | spectral | the band average of the transported quantity against the quantity of the band-averaged coefficients |
 //!
@@ -17,7 +17,16 @@
 //! `sqrt(sum_c (e_c L_c)^2 / 3) / (sum_c L_c / 3)`, `e_c` the relative error of channel
 //! `c` and `L_c` its light (the walk's reflectance, or everything leaving). That is the
 //! quantity a relative RMSE over an object's pixels measures when the image is lit
-//! evenly (no noise, no surface highlights).
+//! evenly (no noise). For the transport criterion `L_c` is the object's light per
+//! unit light arriving, `T_avg R_c + (1 - T_avg)`: what enters (`T_avg`, the
+//! cosine-weighted Fresnel transmittance of the boundary) and comes back out
+//! (`R_c`, the walk's), plus what the boundary reflects without entering, which every
+//! render of the object shows alike and which dilutes the error of its pixels; `e_c`
+//! is the model's error of the first part over all of `L_c`. Without that dilution the
+//! dark syrup sphere of `renderer/scenes/translucent_thin.json`, 65 % of whose pixels'
+//! light is its boundary's reflection, was overstated threefold (`renderer/README.md`,
+//! "How good the estimate is"). The phase and colour criteria stay relative to the
+//! light leaving the medium (an upper bound of their share of the object's light).
 //!
 //! The exact options cost nothing in error (volumetric path tracing is unbiased; the
 //! table is the phase function; spectral transport is the definition), so the estimated
@@ -27,31 +36,66 @@
 //! scattering events by one profile lookup), then RGB, then HG, each taken while the
 //! sum stays within the tolerance.
 //!
+//! # Tables: what a medium's table needs
+//!
+//! For a `table` medium the table is an input with its own error. [`coefficient_tolerance`]
+//! turns the share of the tolerance the models leave into the relative accuracy its
+//! coefficients need (the better dipole's sensitivity to `sigma_s`, `sigma_a`, and `1 -
+//! g` for `g`); [`crate::medium::needs::table_needs`] measures the Mie terms, radius
+//! nodes and wavelength step that reach it (`microscatter advise`, key `table`).
+//!
 //! # Transport: diffusion or volumetric
 //!
-//! [`transport_criterion`] runs [`random_walk`] for each channel with the medium's
-//! `sigma_a`, `sigma_s`, Henyey-Greenstein `g` and the boundary's `eta`, under diffuse
-//! incidence ([`Incidence::Diffuse`]: the even lighting this error assumes; light
-//! entering obliquely scatters back more than at normal incidence, by 5 % at `alpha' =
-//! 0.99`, `g = 0.8`, which the dipoles, whose source depth ignores the direction of
-//! entry, do not see; the directional dipole's total is taken at normal incidence), in
-//! a slab as thick as the object (a sphere's diameter, a mesh's thinnest feature; the slab of
-//! `src/diffusion/study.rs`, whose chart `plots/diffusion_error.png` shows the same
-//! error against albedo and thickness). Each diffusion model ([`ModelKind::ALL`]) of
-//! the semi-infinite medium, plus the exact single scattering the renderer adds (the
-//! walk's own single-scattering tally), is compared with everything the walk
-//! scattered back: `e_c = (R_model + R_single - R_scattered) / R_scattered`, `R_model`
-//! what a render of the model lets out
+//! [`transport_criterion`] runs a random walk for each channel with the medium's
+//! `sigma_a`, `sigma_s`, Henyey-Greenstein `g` and the boundary's `eta`, under even
+//! (diffuse) lighting, in the object's [`Shape`], and compares what each diffusion
+//! model ([`ModelKind::ALL`]), plus the exact single scattering the renderer adds (the
+//! walk's own single-scattering tally), lets out with what the walk lets out:
+//! `e_c = T_avg (R_model + R_single - R_walk) / (T_avg R_walk + 1 - T_avg)`, the
+//! error over the object's light, its boundary's own reflection `1 - T_avg` included
+//! (see above). Under even lighting an object's radiance is proportional to that
+//! light, so this is the error of its image;
+//! light lost through a thin object's back, low albedo and the missing near-field peak
+//! all show in it. The profile error (the fraction of exitance misplaced) is reported
+//! too ([`TransportCriterion::profile_error`]): it bounds what a sharp shadow edge or a
+//! small light would show.
+//!
+//! **A sphere** ([`Shape::Sphere`], the renderer's analytic spheres) is walked as
+//! itself ([`sphere_walk`](mod@crate::diffusion::sphere_walk)): lit by radiance uniform
+//! over every outside direction, the entry refracted with its Fresnel weight as the
+//! slab's diffuse incidence, Fresnel reflection and transmission at the curved
+//! boundary. `R_walk` is everything that leaves the sphere (the light crossing it
+//! unscattered too, which a volumetric render shows and a diffusion render does not),
+//! `R_single` the walk's exits after one collision without an internal reflection (what
+//! the renderer's single-scattering term computes exactly on a sphere), and `R_model`
+//! what a render of the model lets out of the uniformly lit sphere
+//! ([`sphere_exitance`](mod@crate::diffusion::sphere_exitance): the BSSRDF integrated
+//! over the sphere's surface at the Euclidean distance the renderer's probe rays use;
+//! for the standard and better dipoles their flat reflectance within a chord of the
+//! diameter, the standard dipole's exit loss included; the directional dipole at the
+//! sphere's normals under diffuse light). Because every point of a uniformly lit sphere
+//! is alike, the mean radiance over its image is what leaves per unit area over `pi`
+//! whatever the exit directions, so the comparison of totals is the comparison of the
+//! images' means. Measured against renders on `renderer/scenes/translucent_hg.json`
+//! (`renderer/README.md`, "How good the estimate is"): every model within a factor of
+//! 1.3 of its render's mean bias on the three spheres (the slab of the sphere's
+//! diameter was within a factor of 2 in five of the nine cases).
+//!
+//! **Anything else** ([`Shape::Slab`]: a mesh's thinnest feature, or an unbounded
+//! medium) is walked in a slab as thick as the object ([`random_walk`],
+//! [`Incidence::Diffuse`]; the slab of `src/diffusion/study.rs`, whose chart
+//! `plots/diffusion_error.png` shows the same error against albedo and thickness),
+//! against each model of the semi-infinite medium: `R_walk` is the slab's scattered
+//! reflectance through its lit face, `R_model` what a render of the model lets out
 //! ([`crate::diffusion::DiffusionModel::rendered_reflectance`]: the standard dipole as
-//! published keeps only `1 - 2 C1(1/eta)` of its `R_d`). Under
-//! even lighting an object's radiance is proportional to its total diffuse
-//! reflectance, so this is the error of its image; light lost through a thin object's
-//! back, low albedo and the missing near-field peak all show in it. The profile error
-//! (the fraction of exitance misplaced) is reported too
-//! ([`TransportCriterion::profile_error`]): it bounds what a sharp shadow edge or a
-//! small light would show. Not measured: curvature (a sphere is not a slab), oblique
-//! incidence, and the exit direction (the walk tallies where light leaves, not
-//! where it goes).
+//! published keeps only `1 - 2 C1(1/eta)` of its `R_d`; the directional dipole's total
+//! is taken at normal incidence; light entering obliquely scatters back more than at
+//! normal incidence, by 5 % at `alpha' = 0.99`, `g = 0.8`, which the dipoles, whose
+//! source depth ignores the direction of entry, do not see). Not measured for meshes:
+//! their curvature, and light that crosses a thin part to leave elsewhere on the object.
+//! Not measured for any shape: oblique or uneven lighting (a scene's lights) and the
+//! exit direction (the walks tally where light leaves, not where it goes; on a
+//! uniformly lit sphere it does not matter, above).
 //!
 //! Diffusion is possible only where the renderer's diffusion integrators apply (a
 //! homogeneous medium inside a smooth dielectric shape: [`MediumCase::diffusion_blocker`]);
@@ -61,11 +105,12 @@
 //! # Phase: HG or tabulated
 //!
 //! Multiple scattering forgets the phase function's shape beyond `g` (similarity);
-//! single scattering does not. [`phase_error`]: `e_c = s_c L1_c / 2`, where `s_c` is the
-//! share of singly scattered light in all light leaving the slab (reflected and
-//! transmitted, unscattered included, from the walk) and `L1_c = int |p_HG - p| dOmega`
-//! ([`crate::phase::HgError::l1`]) is twice the fraction of singly scattered power HG
-//! sends the wrong way. Measured against renders (`renderer/README.md`, "Advisor").
+//! single scattering does not. [`phase_error`]: `e_c = s_c L1_c / 2`, where `s_c` is
+//! the share of singly scattered light in all light leaving the slab or the sphere
+//! (reflected and transmitted, unscattered included, from the walk) and `L1_c = int
+//! |p_HG - p| dOmega` ([`crate::phase::HgError::l1`]) is twice the fraction of singly
+//! scattered power HG sends the wrong way. Measured against renders
+//! (`renderer/README.md`, "Advisor").
 //!
 //! # Colour: RGB or spectral
 //!
@@ -77,18 +122,22 @@
 //! - the diffuse reflectance of a thick object, `R(alpha'(lambda))` (the better dipole's
 //!   total reflectance at the boundary's `eta`): `e_R = |<R(alpha'(lambda))>_c -
 //!   R(alpha'_c)| / R(alpha'_c)`;
-//! - the unscattered transmittance through the object's thickness `L` of light entering
-//!   diffusely, `T_L(sigma_t) = <exp(-sigma_t L / mu_t)>` over the refracted cosines
-//!   `mu_t` of cosine-weighted incidence with Fresnel weights (as the walk):
+//! - the unscattered transmittance through the object of light entering diffusely,
+//!   `T_L(sigma_t) = <exp(-sigma_t s(mu_t))>` over the refracted cosines `mu_t` of
+//!   cosine-weighted incidence with Fresnel weights (as the walk), `s` the path
+//!   across: `L / mu_t` through a slab of thickness `L`, the chord `2 R mu_t` of a
+//!   sphere of radius `R`:
 //!   `e_T = |<T_L(sigma_t(lambda))>_c - T_L(sigma_t,c)| / T_L(sigma_t,c)`;
 //!
-//! each weighted by its share of the light leaving (the walk's scattered reflectance and
+//! each weighted by its share of the light leaving (the walk's scattered light and
 //! unscattered transmittance): `e_c = (R e_R + T e_T) / (R + T)`. Only table media have
 //! spectra; media given in RGB are RGB by definition (error 0).
 
 use crate::colorimetry::{cie, interpolate, rgb_band_weights};
 use crate::diffusion::profile::annulus_mean;
 use crate::diffusion::reference::{random_walk, Incidence, RandomWalkConfig, RandomWalkResult};
+use crate::diffusion::sphere_exitance::sphere_exitance;
+use crate::diffusion::sphere_walk::{sphere_walk, SphereWalkConfig, SphereWalkResult};
 use crate::diffusion::study::PROFILE_BIN_EDGES;
 use crate::diffusion::{BetterDipole, DiffusionError, ModelKind, RadialProfile};
 use crate::microfacet::{average_albedo, Masking, Ndf};
@@ -160,6 +209,40 @@ impl AdvisorOptions {
     }
 }
 
+/// The accuracy a medium's table must give its coefficients so that the object's
+/// light stays within `share` (relative): `share (1 - g_max) / s`, `s >= 1` the largest
+/// sensitivity `|d ln R / d ln sigma|` of the better dipole's diffuse reflectance to
+/// `sigma_s` or `sigma_a` over the channels (below 1 at high albedo, where `R` depends
+/// on `sqrt(1 - alpha')`; just above 1 at low albedo), and `1 - g` because an absolute
+/// error of `g` is a relative error `1 / (1 - g)` times larger of `sigma_s'`. What the
+/// table then needs is [`crate::medium::needs::table_needs`].
+pub fn coefficient_tolerance(case: &MediumCase, share: f64) -> Result<f64, AdvisorError> {
+    check_tolerance(share)?;
+    let ch = &case.channels;
+    let eta = if case.eta > 0.0 { case.eta } else { 1.0 };
+    let mut s: f64 = 1.0;
+    let mut g_max: f64 = 0.0;
+    for c in 0..3 {
+        let r = |sa: f64, ss: f64| -> Result<f64, AdvisorError> {
+            Ok(BetterDipole::new(sa, ss * (1.0 - ch.g[c]), eta)?.total_reflectance())
+        };
+        let (sa, ss) = (ch.sigma_a[c].max(0.0), ch.sigma_s[c].max(0.0));
+        let r0 = r(sa, ss)?;
+        if r0 > 0.0 {
+            let h = 1e-4;
+            let ds = (r(sa, ss * (1.0 + h))?.ln() - r0.ln()).abs() / h;
+            let da = if sa > 0.0 {
+                (r(sa * (1.0 + h), ss)?.ln() - r0.ln()).abs() / h
+            } else {
+                0.0
+            };
+            s = s.max(ds).max(da);
+        }
+        g_max = g_max.max(ch.g[c]);
+    }
+    Ok(share * (1.0 - g_max).clamp(0.01, 1.0) / s)
+}
+
 /// Refuse a tolerance that is not a positive finite number.
 pub fn check_tolerance(tolerance: f64) -> Result<(), AdvisorError> {
     if tolerance > 0.0 && tolerance.is_finite() {
@@ -208,6 +291,35 @@ pub struct Spectra {
     pub g: Vec<f64>,
 }
 
+/// The object a medium fills, as [`transport_criterion`] models it; lengths in the
+/// unit of the coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// A slab of `thickness` (a mesh's thinnest feature, `> 0`), lit from one side;
+    /// `f64::INFINITY` for a medium without bounds.
+    Slab { thickness: f64 },
+    /// A sphere of `radius` (`> 0`, finite), lit evenly from every direction.
+    Sphere { radius: f64 },
+}
+
+impl Shape {
+    /// The object's thickness: the slab's, the sphere's diameter.
+    pub fn thickness(&self) -> f64 {
+        match *self {
+            Shape::Slab { thickness } => thickness,
+            Shape::Sphere { radius } => 2.0 * radius,
+        }
+    }
+
+    /// What the walk runs in, for the reasons: "a slab of the object's thickness".
+    pub fn walk_name(&self) -> &'static str {
+        match self {
+            Shape::Slab { .. } => "a slab of the object's thickness",
+            Shape::Sphere { .. } => "the sphere itself, lit evenly",
+        }
+    }
+}
+
 /// Everything the advisor needs to know about one medium in one object.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MediumCase {
@@ -215,9 +327,8 @@ pub struct MediumCase {
     pub channels: Channels,
     /// Relative index `n_inside / n_outside` of the boundary (1 for a null boundary).
     pub eta: f64,
-    /// Thickness of the object (a sphere's diameter, a mesh's thinnest feature), same
-    /// unit as the coefficients; `f64::INFINITY` for a medium without bounds.
-    pub thickness: f64,
+    /// The object the medium fills, as the transport criterion walks it.
+    pub shape: Shape,
     /// `None` if the renderer's diffusion integrators can render this medium (a
     /// homogeneous medium inside a smooth dielectric), else why not.
     pub diffusion_blocker: Option<String>,
@@ -283,30 +394,33 @@ impl ColorChoice {
     }
 }
 
-/// The walk's light leaving the slab, per channel, per unit power entering.
+/// The walk's light leaving the object, per channel, per unit power entering. A
+/// slab's lit side is its top face; a sphere's is all of it (lit evenly), so there
+/// `reflectance` is every scattered exit and `transmittance` the light that crosses
+/// unscattered, leaving on the far side.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SlabLight {
+pub struct WalkLight {
     /// Scattered reflectance (single + multiple).
     pub reflectance: f64,
-    /// Its singly scattered part.
+    /// Its singly scattered part (in a sphere with or without internal reflections).
     pub reflectance_single: f64,
-    /// Its standard error (all exits through the top).
+    /// Its standard error (a slab: all exits through the top; a sphere: all exits).
     pub reflectance_std_error: f64,
-    /// Transmittance, every order.
+    /// Transmittance, every order (a sphere: unscattered only).
     pub transmittance: f64,
     /// Its singly scattered part.
     pub transmittance_single: f64,
     /// Its unscattered part (Beer-Lambert with the faces' Fresnel reflections).
     pub transmittance_unscattered: f64,
-    /// Light mirrored back by the bottom face without scattering.
+    /// Light mirrored back by the bottom face without scattering (0 in a sphere).
     pub reflectance_unscattered: f64,
     /// Mean collisions per walk.
     pub mean_events: f64,
 }
 
-impl SlabLight {
-    fn of(w: &RandomWalkResult) -> SlabLight {
-        SlabLight {
+impl WalkLight {
+    fn of(w: &RandomWalkResult) -> WalkLight {
+        WalkLight {
             reflectance: w.reflectance_single.mean + w.reflectance_multiple.mean,
             reflectance_single: w.reflectance_single.mean,
             reflectance_std_error: w.reflectance.std_error,
@@ -314,6 +428,19 @@ impl SlabLight {
             transmittance_single: w.transmittance_single.mean,
             transmittance_unscattered: w.transmittance_unscattered.mean,
             reflectance_unscattered: w.reflectance_unscattered.mean,
+            mean_events: w.mean_events,
+        }
+    }
+
+    fn of_sphere(w: &SphereWalkResult) -> WalkLight {
+        WalkLight {
+            reflectance: w.scattered(),
+            reflectance_single: w.exit_single.mean + w.exit_single_reflected.mean,
+            reflectance_std_error: w.exit.std_error,
+            transmittance: w.exit_unscattered.mean,
+            transmittance_single: 0.0,
+            transmittance_unscattered: w.exit_unscattered.mean,
+            reflectance_unscattered: 0.0,
             mean_events: w.mean_events,
         }
     }
@@ -338,7 +465,10 @@ impl SlabLight {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModelEstimate {
     pub model: ModelKind,
-    /// Per channel `(R_model + R_single - R_scattered) / R_scattered`, signed.
+    /// Per channel `T_avg (R_model + R_single - R_scattered) / (T_avg R_scattered + 1 -
+    /// T_avg)`, signed: the model's error of the object's light, its boundary's own
+    /// reflection `1 - T_avg` included (for a sphere `R_scattered` is everything that
+    /// leaves it, unscattered included).
     pub channel_errors: [f64; 3],
     /// Their channel-weighted RMS (see the [module docs](self)).
     pub error: f64,
@@ -350,7 +480,7 @@ pub struct ModelEstimate {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransportCriterion {
     /// Per channel, what the walk measured (`None` for a heterogeneous medium).
-    pub light: Option<[SlabLight; 3]>,
+    pub light: Option<[WalkLight; 3]>,
     /// Every model's error, in the order of [`ModelKind::ALL`] (empty without a walk).
     pub models: Vec<ModelEstimate>,
     /// The thickness in reduced mean free paths, per channel.
@@ -414,26 +544,31 @@ fn check_case(case: &MediumCase) -> Result<(), AdvisorError> {
     if case.eta <= 0.0 || !case.eta.is_finite() {
         return Err(bad("eta", case.eta, "the relative index must be > 0"));
     }
-    if case.thickness <= 0.0 || case.thickness.is_nan() {
-        return Err(bad(
+    match case.shape {
+        Shape::Slab { thickness } if thickness <= 0.0 || thickness.is_nan() => Err(bad(
             "thickness",
-            case.thickness,
+            thickness,
             "the object's thickness must be > 0 (infinite for an unbounded medium)",
-        ));
+        )),
+        Shape::Sphere { radius } if radius <= 0.0 || !radius.is_finite() => Err(bad(
+            "radius",
+            radius,
+            "the sphere's radius must be finite and > 0",
+        )),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// The transport criterion of the [module docs](self): one walk per channel with the
-/// medium's coefficients in a slab of the object's thickness, against every diffusion
-/// model.
+/// medium's coefficients in the object's [`Shape`] (a slab of its thickness, or the
+/// sphere), against every diffusion model.
 pub fn transport_criterion(
     case: &MediumCase,
     options: &AdvisorOptions,
 ) -> Result<TransportCriterion, AdvisorError> {
     check_case(case)?;
     let ch = &case.channels;
-    let thickness_mfp = std::array::from_fn(|c| case.thickness * ch.sigma_t_reduced(c));
+    let thickness_mfp = std::array::from_fn(|c| case.shape.thickness() * ch.sigma_t_reduced(c));
     let albedo_reduced = std::array::from_fn(|c| ch.albedo_reduced(c));
     let mut blocker = case.diffusion_blocker.clone();
     let no_extinction = (0..3).any(|c| ch.sigma_a[c] + ch.sigma_s[c] <= 0.0);
@@ -453,25 +588,62 @@ pub fn transport_criterion(
             blocker,
         });
     }
+    let (light, models) = match case.shape {
+        Shape::Slab { thickness } => slab_criterion(case, thickness, options)?,
+        Shape::Sphere { radius } => sphere_criterion(case, radius, options)?,
+    };
+    Ok(TransportCriterion {
+        light: Some(light),
+        models,
+        thickness_mfp,
+        albedo_reduced,
+        blocker,
+    })
+}
+
+/// The bin edges of channel `c`'s walk: [`PROFILE_BIN_EDGES`] in its reduced mean free
+/// paths.
+fn profile_edges(ch: &Channels, c: usize) -> Vec<f64> {
+    let mfp = 1.0 / ch.sigma_t_reduced(c);
+    PROFILE_BIN_EDGES.iter().map(|e| e * mfp).collect()
+}
+
+/// Under even light, the share of the light arriving at a boundary of relative index
+/// `eta` that enters (`T_avg = int_0^1 T(mu) 2 mu dmu`) and the share it reflects
+/// (`1 - T_avg`, which every render of the object shows alike).
+fn boundary_split(eta: f64) -> (f64, f64) {
+    let t = crate::diffusion::reference::diffuse_transmittance(eta);
+    (t, 1.0 - t)
+}
+
+/// The slab walk of every channel and every model's error against it.
+fn slab_criterion(
+    case: &MediumCase,
+    thickness: f64,
+    options: &AdvisorOptions,
+) -> Result<([WalkLight; 3], Vec<ModelEstimate>), AdvisorError> {
+    let ch = &case.channels;
     let walks: Vec<RandomWalkResult> = (0..3)
         .map(|c| {
-            let mfp = 1.0 / ch.sigma_t_reduced(c);
             let mut config = RandomWalkConfig::new(
                 ch.sigma_a[c],
                 ch.sigma_s[c],
                 ch.g[c],
                 case.eta,
-                PROFILE_BIN_EDGES.iter().map(|e| e * mfp).collect(),
+                profile_edges(ch, c),
                 options.walks,
                 options.seed.wrapping_add(c as u64),
             );
-            config.thickness = case.thickness;
+            config.thickness = thickness;
             config.incidence = Incidence::Diffuse;
             random_walk(&config)
         })
         .collect::<Result<_, _>>()?;
-    let light: [SlabLight; 3] = std::array::from_fn(|c| SlabLight::of(&walks[c]));
-    let weights = light.map(|l| l.reflectance);
+    let light: [WalkLight; 3] = std::array::from_fn(|c| WalkLight::of(&walks[c]));
+    // The object's light per unit light arriving: what enters and comes back, plus
+    // what the boundary reflects (module docs).
+    let (t_in, r_boundary) = boundary_split(case.eta);
+    let weights = light.map(|l| t_in * l.reflectance + r_boundary);
     let area = |r0: f64, r1: f64| std::f64::consts::PI * (r1 * r1 - r0 * r0);
     let mut models = Vec::new();
     for kind in ModelKind::ALL {
@@ -486,7 +658,7 @@ pub fn transport_criterion(
             let exit = model.exit_fraction();
             let r_scattered = light[c].reflectance;
             e[c] = if r_scattered > 0.0 {
-                (total - w.reflectance_multiple.mean) / r_scattered
+                t_in * (total - w.reflectance_multiple.mean) / weights[c]
             } else {
                 0.0
             };
@@ -512,21 +684,99 @@ pub fn transport_criterion(
             model: kind,
             channel_errors: e,
             error: weighted_rms(e, weights),
-            profile_error: weighted_rms(misplaced, weights),
+            profile_error: weighted_rms(misplaced, light.map(|l| l.reflectance)),
         });
     }
-    Ok(TransportCriterion {
-        light: Some(light),
-        models,
-        thickness_mfp,
-        albedo_reduced,
-        blocker,
-    })
+    Ok((light, models))
+}
+
+/// The sphere walk of every channel and every model's error against it (module docs,
+/// "On a sphere").
+fn sphere_criterion(
+    case: &MediumCase,
+    radius: f64,
+    options: &AdvisorOptions,
+) -> Result<([WalkLight; 3], Vec<ModelEstimate>), AdvisorError> {
+    let ch = &case.channels;
+    let diameter = 2.0 * radius;
+    // The profile's bins up to the diameter (no chord is longer).
+    let edges: [Vec<f64>; 3] = std::array::from_fn(|c| {
+        let all = profile_edges(ch, c);
+        let mut e: Vec<f64> = all.iter().copied().filter(|&x| x < diameter).collect();
+        if all.len() > e.len() {
+            e.push(diameter);
+        }
+        e
+    });
+    let walks: Vec<SphereWalkResult> = (0..3)
+        .map(|c| {
+            sphere_walk(&SphereWalkConfig::new(
+                ch.sigma_a[c],
+                ch.sigma_s[c],
+                ch.g[c],
+                case.eta,
+                radius,
+                edges[c].clone(),
+                options.walks,
+                options.seed.wrapping_add(c as u64),
+            ))
+        })
+        .collect::<Result<_, _>>()?;
+    let light: [WalkLight; 3] = std::array::from_fn(|c| WalkLight::of_sphere(&walks[c]));
+    // Everything that leaves is seen: the scattered light and the light crossing,
+    // beside what the boundary reflects (module docs).
+    let (t_in, r_boundary) = boundary_split(case.eta);
+    let seen: [f64; 3] = std::array::from_fn(|c| walks[c].exit.mean);
+    let object: [f64; 3] = std::array::from_fn(|c| t_in * seen[c] + r_boundary);
+    let area = |r0: f64, r1: f64| {
+        let (a, b) = (r0.min(diameter), r1.min(diameter));
+        std::f64::consts::PI * (b * b - a * a)
+    };
+    let mut models = Vec::new();
+    for kind in ModelKind::ALL {
+        let mut e = [0.0; 3];
+        let mut misplaced = [0.0; 3];
+        for c in 0..3 {
+            let w = &walks[c];
+            let model = kind.build(ch.sigma_a[c], ch.sigma_s[c], ch.g[c], case.eta)?;
+            let exitance = sphere_exitance(&model, radius, &edges[c]);
+            // The render: the model's exit plus the exact single scattering (the
+            // walk's own tally of it); no unscattered light.
+            let rendered = exitance.total + w.exit_single.mean;
+            e[c] = if seen[c] > 0.0 {
+                t_in * (rendered - seen[c]) / object[c]
+            } else {
+                0.0
+            };
+            // Misplaced exitance: per chord bin and beyond the last edge, against the
+            // walk's diffuse part (all scattered light but the renderer's single
+            // scattering), plus the unscattered light no diffusion render has.
+            let mut sum = 0.0;
+            let mut model_inside = 0.0;
+            let mut walk_inside = 0.0;
+            for (b, &m) in w.bins.iter().zip(&exitance.bins) {
+                let x = b.multiple.mean * area(b.r0, b.r1);
+                sum += (m - x).abs();
+                model_inside += m;
+                walk_inside += x;
+            }
+            sum += ((exitance.total - model_inside) - (w.diffuse() - walk_inside)).abs();
+            sum += w.exit_unscattered.mean;
+            misplaced[c] = if seen[c] > 0.0 { sum / seen[c] } else { 0.0 };
+        }
+        models.push(ModelEstimate {
+            model: kind,
+            channel_errors: e,
+            error: weighted_rms(e, object),
+            profile_error: weighted_rms(misplaced, seen),
+        });
+    }
+    Ok((light, models))
 }
 
 /// The phase criterion of the [module docs](self): `s_c L1_c / 2` per channel,
 /// weighted by the light leaving; 0 when there is no table (nothing to compare).
-pub fn phase_error(hg_l1: [f64; 3], light: &[SlabLight; 3]) -> f64 {
+pub fn phase_error(hg_l1: [f64; 3], light: &[WalkLight; 3]) -> f64 {
     let e = std::array::from_fn(|c| light[c].single_share() * 0.5 * hg_l1[c]);
     weighted_rms(e, light.map(|l| l.total()))
 }
@@ -543,13 +793,13 @@ pub struct ColorCriterion {
 }
 
 /// The colour criterion of the [module docs](self), from the spectra, the channels the
-/// renderer uses, `eta`, the thickness and the walk's light.
+/// renderer uses, `eta`, the object's shape and the walk's light.
 pub fn color_criterion(
     spectra: &Spectra,
     channels: &Channels,
     eta: f64,
-    thickness: f64,
-    light: &[SlabLight; 3],
+    shape: &Shape,
+    light: &[WalkLight; 3],
 ) -> Result<ColorCriterion, AdvisorError> {
     let n = spectra.wavelengths_nm.len();
     if n < 2 || spectra.sigma_a.len() != n || spectra.sigma_s.len() != n || spectra.g.len() != n {
@@ -563,7 +813,8 @@ pub fn color_criterion(
         Ok(BetterDipole::new(sigma_a.max(0.0), sigma_s * (1.0 - g), eta)?.total_reflectance())
     };
     // Under diffuse incidence, as the walk: outside cosines by 16-point Gauss-Legendre,
-    // weighted by 2 mu_o T(mu_o) / T_avg, each refracted ray crossing L / mu_t.
+    // weighted by 2 mu_o T(mu_o) / T_avg, each refracted ray crossing the slab's L /
+    // mu_t or the sphere's chord 2 R mu_t.
     let rule = crate::quadrature::gauss_legendre(16);
     let paths: Vec<(f64, f64)> = rule
         .nodes
@@ -573,15 +824,19 @@ pub fn color_criterion(
             let mu_o = 0.5 * (x + 1.0);
             let f = crate::fresnel::dielectric(mu_o, eta);
             let mu_t = f.cos_theta_t?;
-            (mu_t > 0.0).then_some((w * mu_o * (1.0 - f.r), mu_t))
+            let length = match *shape {
+                Shape::Slab { thickness } => thickness / mu_t,
+                Shape::Sphere { radius } => 2.0 * radius * mu_t,
+            };
+            (mu_t > 0.0).then_some((w * mu_o * (1.0 - f.r), length))
         })
         .collect();
     let t_sum: f64 = paths.iter().map(|p| p.0).sum();
     let transmittance = |sigma_t: f64| {
-        if thickness.is_finite() && t_sum > 0.0 {
+        if shape.thickness().is_finite() && t_sum > 0.0 {
             paths
                 .iter()
-                .map(|&(w, mu_t)| w * (-sigma_t * thickness / mu_t).exp())
+                .map(|&(w, length)| w * (-sigma_t * length).exp())
                 .sum::<f64>()
                 / t_sum
         } else {
@@ -720,9 +975,10 @@ pub fn advise_medium(case: &MediumCase, options: &AdvisorOptions) -> Result<Advi
                     cheap_error: Some(best.error),
                     error: best.error,
                     reason: format!(
-                        "diffusion: the {} with single scattering is {} from the random walk in a slab of the object's thickness ({regime}; profile misplaced {})",
+                        "diffusion: the {} with single scattering is {} from the random walk in {} ({regime}; profile misplaced {})",
                         best.model.name(),
                         pct(best.error),
+                        case.shape.walk_name(),
                         pct(best.profile_error)
                     ),
                 },
@@ -734,9 +990,10 @@ pub fn advise_medium(case: &MediumCase, options: &AdvisorOptions) -> Result<Advi
                 cheap_error: Some(best.error),
                 error: 0.0,
                 reason: format!(
-                    "volumetric: the best diffusion model ({}) is {} from the random walk ({regime}), above the tolerance {}",
+                    "volumetric: the best diffusion model ({}) is {} from the random walk in {} ({regime}), above the tolerance {}",
                     best.model.name(),
                     pct(best.error),
+                    case.shape.walk_name(),
                     pct(tol)
                 ),
             },
@@ -772,7 +1029,7 @@ pub fn advise_medium(case: &MediumCase, options: &AdvisorOptions) -> Result<Advi
             s,
             &case.channels,
             case.eta,
-            case.thickness,
+            &case.shape,
             light,
         )?),
         _ => None,
@@ -947,11 +1204,50 @@ mod tests {
         }
     }
 
+    /// An error of `sigma_a` or `sigma_s` within the coefficient tolerance moves the
+    /// better dipole's reflectance (what an object shows) by at most the share, for a
+    /// dense milk-like medium and for a low-albedo one. The dense medium's reflectance
+    /// is insensitive (`|d ln R / d ln sigma| < 1`), so its `g` of 0.8 sets the
+    /// tolerance, `share (1 - g)`; the dark one's sensitivity is above 1.
+    #[test]
+    fn coefficient_tolerance_keeps_the_reflectance_within_the_share() {
+        let share = 0.01;
+        let dense = grey(0.0005, 1.0, 0.8);
+        let dark = grey(0.5, 1.0, 0.0);
+        let mut tolerances = Vec::new();
+        for ch in [dense, dark] {
+            let t = coefficient_tolerance(&case(ch, f64::INFINITY), share).unwrap();
+            assert!(t > 0.0 && t <= share, "{t}");
+            let r = |sa: f64, ss: f64| {
+                BetterDipole::new(sa, ss * (1.0 - ch.g[0]), 1.3)
+                    .unwrap()
+                    .total_reflectance()
+            };
+            let r0 = r(ch.sigma_a[0], ch.sigma_s[0]);
+            for (fa, fs) in [
+                (1.0 + t, 1.0),
+                (1.0 - t, 1.0),
+                (1.0, 1.0 + t),
+                (1.0, 1.0 - t),
+            ] {
+                let moved = (r(ch.sigma_a[0] * fa, ch.sigma_s[0] * fs) / r0 - 1.0).abs();
+                assert!(moved <= share * 1.01, "{moved} > {share} at tolerance {t}");
+            }
+            tolerances.push(t);
+        }
+        assert!(
+            (tolerances[0] - share * 0.2).abs() < 1e-12,
+            "{tolerances:?}"
+        );
+        assert!(tolerances[1] < share, "{tolerances:?}");
+        assert!(coefficient_tolerance(&case(dark, 1.0), 0.0).is_err());
+    }
+
     fn case(channels: Channels, thickness: f64) -> MediumCase {
         MediumCase {
             channels,
             eta: 1.3,
-            thickness,
+            shape: Shape::Slab { thickness },
             diffusion_blocker: None,
             homogeneous: true,
             spectra: None,
@@ -1005,13 +1301,20 @@ mod tests {
     fn low_albedo_rules_out_the_standard_dipole_not_the_better_one() {
         // alpha' = 0.3, semi-infinite: plots/README.md has the standard dipole + single
         // scattering +96 % off in total reflectance and the better dipole +5 % (most of
-        // the light is singly scattered, which the renderer adds exactly). The advisor
-        // picks by measurement, not by an albedo threshold.
+        // the light is singly scattered, which the renderer adds exactly). Of the
+        // object's light (the boundary's own reflection, 1 - T_avg = 6 % at eta 1.3,
+        // is comparable to the 10 % the medium sends back) that is 26 % and under 10 %:
+        // the standard dipole is out at a tolerance of 15 %, the better one in. The
+        // advisor picks by measurement, not by an albedo threshold.
         let o = AdvisorOptions::quick(0.15).unwrap();
         let a = advise_medium(&case(grey(0.7, 0.3, 0.0), f64::INFINITY), &o).unwrap();
         let tc = &a.transport_criterion;
-        assert!(tc.model(ModelKind::StandardDipole).unwrap().error > 0.5);
-        assert!(tc.model(ModelKind::BetterDipole).unwrap().error < 0.1);
+        let (sd, bd) = (
+            tc.model(ModelKind::StandardDipole).unwrap().error,
+            tc.model(ModelKind::BetterDipole).unwrap().error,
+        );
+        assert!(sd > 0.2, "standard dipole {sd}");
+        assert!(bd < 0.1, "better dipole {bd}");
         assert_eq!(
             a.transport,
             Transport::Diffusion(ModelKind::BetterDipole),
@@ -1040,6 +1343,92 @@ mod tests {
         );
         let by_albedo: Vec<f64> = [0.9, 0.99, 0.999].iter().map(|&a| error(a, 3.0)).collect();
         assert!(by_albedo.windows(2).all(|w| w[1] > w[0]), "{by_albedo:?}");
+    }
+
+    fn sphere(channels: Channels, radius: f64) -> MediumCase {
+        MediumCase {
+            shape: Shape::Sphere { radius },
+            ..case(channels, 1.0)
+        }
+    }
+
+    #[test]
+    fn a_large_sphere_is_advised_as_the_semi_infinite_medium() {
+        // alpha' = 0.99, isotropic, a sphere of 1000 mean free paths: curvature is
+        // O(diffusion length / R) = O(6e-3) here, so each dipole's error is that of the
+        // semi-infinite slab. Measured with 8000 walks: standard dipole +1.7 % / +2.6 %
+        // (sphere / slab), better dipole +7.2 % / +8.1 %; each walk's standard error
+        // is ~0.6 %, so they must agree within 3 combined standard errors, 2.5 %. (The
+        // directional dipole is not compared: on the sphere it is integrated under
+        // diffuse light, in the slab taken at normal incidence.)
+        let o = AdvisorOptions::quick(0.05).unwrap();
+        let ch = grey(0.01, 0.99, 0.0);
+        let a = transport_criterion(&sphere(ch, 1000.0), &o).unwrap();
+        let b = transport_criterion(&case(ch, f64::INFINITY), &o).unwrap();
+        for kind in [ModelKind::StandardDipole, ModelKind::BetterDipole] {
+            let (x, y) = (a.model(kind).unwrap(), b.model(kind).unwrap());
+            for c in 0..3 {
+                let d = x.channel_errors[c] - y.channel_errors[c];
+                assert!(d.abs() < 0.025, "{kind:?} channel {c}: {x:?} vs {y:?}");
+            }
+        }
+        let light = a.light.unwrap()[0];
+        assert!(light.transmittance < 1e-12, "{light:?}");
+        assert!((a.thickness_mfp[0] - 2000.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_thin_sphere_lets_out_what_a_slab_of_its_diameter_loses() {
+        // 3 mean free paths across at alpha' = 0.99: a slab that thick transmits 36 %
+        // through its back, so the semi-infinite models are too bright against its
+        // top (better dipole +33 %, measured with 8000 walks); a sphere lets all of it
+        // out, 89 % scattered and 8 % unscattered against the slab's 55 %, and the
+        // models, whose profiles the sphere cuts at its diameter and which have no
+        // unscattered light, are too dark (-38 %; the directional dipole, too bright
+        // everywhere, +15 %). Either way volumetric at 10 %.
+        let o = AdvisorOptions::quick(0.1).unwrap();
+        let ch = grey(0.01, 0.99, 0.0);
+        let slab = advise_medium(&case(ch, 3.0), &o).unwrap();
+        let ball = advise_medium(&sphere(ch, 1.5), &o).unwrap();
+        let (ls, lb) = (
+            slab.transport_criterion.light.unwrap()[0],
+            ball.transport_criterion.light.unwrap()[0],
+        );
+        assert!(lb.reflectance > ls.reflectance + 0.3, "{lb:?} vs {ls:?}");
+        assert!(lb.transmittance > 0.05, "{lb:?}");
+        let better = |a: &Advice| {
+            a.transport_criterion
+                .model(ModelKind::BetterDipole)
+                .unwrap()
+                .channel_errors[0]
+        };
+        assert!(better(&slab) > 0.25, "{}", better(&slab));
+        assert!(better(&ball) < -0.3, "{}", better(&ball));
+        assert_eq!(ball.transport, Transport::Volumetric, "{}", ball.reason);
+        assert!(ball.reason.contains("the sphere itself"), "{}", ball.reason);
+    }
+
+    #[test]
+    fn low_albedo_sphere_rules_out_the_standard_dipole_not_the_better_one() {
+        // As in the semi-infinite slab above, on a sphere of 50 mean free paths at
+        // alpha' = 0.3 (measured with 8000 walks, of the light leaving the medium:
+        // standard dipole +76 %, better dipole +1.7 %; of the object's light, with the
+        // boundary's reflection: 26 % and under 10 %).
+        let o = AdvisorOptions::quick(0.15).unwrap();
+        let a = advise_medium(&sphere(grey(0.7, 0.3, 0.0), 50.0), &o).unwrap();
+        let tc = &a.transport_criterion;
+        let (sd, bd) = (
+            tc.model(ModelKind::StandardDipole).unwrap().error,
+            tc.model(ModelKind::BetterDipole).unwrap().error,
+        );
+        assert!(sd > 0.2, "standard dipole {sd}");
+        assert!(bd < 0.1, "better dipole {bd}");
+        assert_eq!(
+            a.transport,
+            Transport::Diffusion(ModelKind::BetterDipole),
+            "{}",
+            a.reason
+        );
     }
 
     #[test]
@@ -1132,6 +1521,12 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("thickness is 0"), "{e}");
+        for r in [0.0, f64::INFINITY] {
+            let e = advise_medium(&sphere(grey(0.1, 1.0, 0.0), r), &o)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&format!("radius is {r}")), "{e}");
+        }
         let e = advise_medium(&case(grey(0.1, 1.0, 1.0), 1.0), &o)
             .unwrap_err()
             .to_string();

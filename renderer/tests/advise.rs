@@ -12,7 +12,7 @@ use microscatter_render::scene::thickness::{mesh_thickness, sphere_thickness};
 use microscatter_render::scene::{parse_json, Scene};
 use serde_json::Value;
 
-const MEDIUM_KEYS: [&str; 10] = [
+const MEDIUM_KEYS: [&str; 11] = [
     "albedo_reduced",
     "color",
     "diffusion_models",
@@ -21,6 +21,7 @@ const MEDIUM_KEYS: [&str; 10] = [
     "model",
     "phase",
     "reason",
+    "table",
     "thickness_mfp",
     "transport",
 ];
@@ -105,25 +106,214 @@ fn failure(out: &Output) -> String {
 #[test]
 fn dense_milk_spheres_get_diffusion() {
     // translucent_hg.json: spheres of 50 mm diameter, 39 to 197 reduced mean free
-    // paths thick, reduced albedo > 0.99 (renderer/scenes/README.md). At 8000 walks
-    // both milks are measured within 4.0 % (skim) and 0.4 % (whole) of the walk by
-    // their best model; the walk's standard error is ~0.8 %.
-    let rows = advise_json(&scene_path("translucent_hg.json"), "0.05");
+    // paths thick, reduced albedo > 0.99 (renderer/scenes/README.md), each walked as
+    // the sphere itself. Both milks are measured within about 5 % (skim) and 3 %
+    // (whole) of the object's light by their best model, the better dipole (4.7 % and
+    // 2.9 % at 50000 walks; the renders measure -4.2 % and -3.1 %, renderer/README.md);
+    // the walk's standard error at the 8000 walks here is ~0.3 % per channel. A
+    // tolerance of 8 % admits both, with the better dipole.
+    let rows = advise_json(&scene_path("translucent_hg.json"), "0.08");
     assert_eq!(rows.len(), 3);
     for name in ["skim_milk", "whole_milk"] {
         let r = row(&rows, "medium", name);
         assert_eq!(r["transport"], "diffusion", "{r}");
-        assert!(r["model"].is_string(), "{r}");
-        assert!(r["estimated_error"].as_f64().unwrap() <= 0.05, "{r}");
+        assert_eq!(r["model"], "better_dipole", "{r}");
+        assert!(r["estimated_error"].as_f64().unwrap() <= 0.08, "{r}");
         let mfp = r["thickness_mfp"].as_array().unwrap();
         assert!(mfp.iter().all(|t| t.as_f64().unwrap() > 30.0), "{r}");
-        assert!(r["reason"]
-            .as_str()
-            .unwrap()
-            .contains("50 scene units thick"));
+        let reason = r["reason"].as_str().unwrap();
+        assert!(reason.contains("50 scene units thick"), "{reason}");
+        assert!(
+            reason.contains("random walk in the sphere itself"),
+            "{reason}"
+        );
     }
     let marble = row(&rows, "medium", "marble");
     assert!(marble["transport"].is_string());
+    // RGB media have no table to advise on.
+    assert!(rows.iter().all(|r| r["table"].is_null()));
+}
+
+/// The signed error of each model on each sphere of translucent_hg.json: the mean bias
+/// of its render against a 512-spp volpath reference (`benches/mitsuba/diffusion.py`,
+/// 4096 spp; renderer/README.md, "How good the estimate is"), in per cent.
+const RENDER_BIAS: [(&str, [(&str, f64); 3]); 3] = [
+    (
+        "skim_milk",
+        [
+            ("dipole", -11.1),
+            ("better_dipole", -4.2),
+            ("directional_dipole", 27.0),
+        ],
+    ),
+    (
+        "whole_milk",
+        [
+            ("dipole", -10.3),
+            ("better_dipole", -3.1),
+            ("directional_dipole", 25.0),
+        ],
+    ),
+    (
+        "marble",
+        [
+            ("dipole", -7.7),
+            ("better_dipole", 1.0),
+            ("directional_dipole", 25.0),
+        ],
+    ),
+];
+
+/// The same for the objects of translucent_thin.json (`benches/advisor_scenes.py`,
+/// 2048 spp against a 512-spp volpath reference, over each object's pixels;
+/// renderer/README.md), in per cent.
+const RENDER_BIAS_THIN: [(&str, [(&str, f64); 3]); 3] = [
+    (
+        "skim_milk",
+        [
+            ("dipole", 15.5),
+            ("better_dipole", 26.0),
+            ("directional_dipole", 60.3),
+        ],
+    ),
+    (
+        "cloudy_syrup",
+        [
+            ("dipole", 33.8),
+            ("better_dipole", -11.5),
+            ("directional_dipole", 209.0),
+        ],
+    ),
+    (
+        "whole_milk",
+        [
+            ("dipole", -9.0),
+            ("better_dipole", -1.9),
+            ("directional_dipole", 26.5),
+        ],
+    ),
+];
+
+/// Every model's estimated error on every object of `scene` against `biases`: the
+/// ratios (advisor / render), after asserting each is within a factor of 2 with the
+/// same sign. The advisor's error is the channel-weighted RMS, its sign taken from the
+/// channels' sum.
+fn ratios_within_a_factor_of_2(scene: &str, biases: &[(&str, [(&str, f64); 3])]) -> Vec<f64> {
+    let rows = advise_json(&scene_path(scene), "0.05");
+    let mut ratios = Vec::new();
+    for (medium, models) in biases {
+        let r = row(&rows, "medium", medium);
+        for (model, render) in models {
+            let m = &r["diffusion_models"][model];
+            let errors: Vec<f64> = m["channel_errors"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|e| e.as_f64().unwrap())
+                .collect();
+            let signed = 100.0 * m["error"].as_f64().unwrap() * errors.iter().sum::<f64>().signum();
+            let ratio = signed / render;
+            assert!(
+                (0.5..=2.0).contains(&ratio),
+                "{scene} {medium} {model}: advisor {signed:+.2} % against the render's {render:+.1} %"
+            );
+            ratios.push(ratio);
+        }
+    }
+    ratios
+}
+
+#[test]
+fn the_estimate_matches_the_measured_render_bias_within_a_factor_of_2() {
+    // Issue 8: on the project's translucent scenes, every model's estimated error on
+    // every object within a factor of 2 of what its render measured, with the same
+    // sign. At this test's 8000 walks the ratios are 0.86-1.25 on the dense spheres
+    // and 0.64-1.86 on the thin sheet, the dark syrup and the whole milk (at 50000
+    // walks 0.87-1.12 and 0.63-1.79, renderer/README.md). The closest to a bound, the
+    // dipole on the sheet (1.86: +28.8 % against +15.5 %), is limited by the sheet's
+    // finite size and the floor under it, which the slab walk leaves out (README);
+    // the walk's standard error is ~0.3 % per channel, a hundredth of that error.
+    let hg = ratios_within_a_factor_of_2("translucent_hg.json", &RENDER_BIAS);
+    let thin = ratios_within_a_factor_of_2("translucent_thin.json", &RENDER_BIAS_THIN);
+    assert_eq!((hg.len(), thin.len()), (9, 9));
+}
+
+#[test]
+fn thin_sheet_and_low_albedo_sphere_get_volumetric_the_dense_sphere_diffusion() {
+    // translucent_thin.json (renderer/scenes/README.md) at 5 %. The errors quoted are
+    // the advisor's at 50000 walks; at this test's 8000 (seeds 2024 and 7) they moved
+    // by at most a tenth of themselves, and every bound below is further than that.
+    // What the renders measure: renderer/README.md, "How good the estimate is".
+    let rows = advise_json(&scene_path("translucent_thin.json"), "0.05");
+    assert_eq!(rows.len(), 3);
+    let errors = |r: &Value| -> Vec<(String, f64, Vec<f64>)> {
+        let models = r["diffusion_models"].as_object().unwrap();
+        assert_eq!(models.len(), 3, "{r}");
+        models
+            .iter()
+            .map(|(k, m)| {
+                let c = m["channel_errors"].as_array().unwrap();
+                let c = c.iter().map(|e| e.as_f64().unwrap()).collect();
+                (k.clone(), m["error"].as_f64().unwrap(), c)
+            })
+            .collect()
+    };
+
+    // Skim milk in a 3 mm box: 2.4 / 3.3 / 5.7 reduced mean free paths thick, walked
+    // as a slab that thin. Such a slab loses a third of the light through its back
+    // (36 % at 3 mfp, alpha' = 0.99), which the semi-infinite models keep: every model
+    // is too bright in every channel (dipole +44 / +36 / +9 %, better dipole +55 /
+    // +46 / +16 %, directional dipole +96 / +83 / +49 %), the best 31 % off.
+    let sheet = row(&rows, "medium", "skim_milk");
+    assert_eq!(sheet["transport"], "volumetric", "{sheet}");
+    let mfp: Vec<f64> = sheet["thickness_mfp"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .collect();
+    assert!(mfp.iter().all(|&t| (2.0..6.0).contains(&t)), "{sheet}");
+    let reason = sheet["reason"].as_str().unwrap();
+    assert!(reason.contains("3 scene units thick"), "{reason}");
+    assert!(
+        reason.contains("a slab of the object's thickness"),
+        "{reason}"
+    );
+    for (model, error, channels) in errors(sheet) {
+        assert!(error > 0.2, "skim_milk {model}: {error}");
+        assert!(channels.iter().all(|&e| e > 0.0), "skim_milk {model}");
+    }
+
+    // A cloudy syrup, reduced albedo 0.55 / 0.42 / 0.30 with HG g = 0.8, 36-67 reduced
+    // mean free paths across: optically thick, but each path scatters only a few
+    // times, forward, and the models are far off in the light that comes out of it
+    // (better dipole -34 / -35 / -33 %, too dark: the low orders of forward scattering
+    // return light diffusion does not; dipole +61 / +93 / +134 %; directional dipole
+    // +330 / +576 / +1032 %). Its boundary's own reflection is most of its light, so
+    // of the object's light that is -12 / -8 / -5 %, +22 %, +120-146 % (50000 walks):
+    // every model is still beyond the 5 % tolerance. With g = 0 the same reduced
+    // coefficients give the better dipole under 2 %: it is the anisotropy at low albedo,
+    // not the albedo alone, that rules diffusion out.
+    let syrup = row(&rows, "medium", "cloudy_syrup");
+    assert_eq!(syrup["transport"], "volumetric", "{syrup}");
+    for (c, want) in [0.55, 0.42, 0.30].into_iter().enumerate() {
+        let a = syrup["albedo_reduced"][c].as_f64().unwrap();
+        assert!((a - want).abs() < 1e-4, "{syrup}");
+        assert!(
+            syrup["thickness_mfp"][c].as_f64().unwrap() > 30.0,
+            "{syrup}"
+        );
+    }
+    for (model, error, _) in errors(syrup) {
+        assert!(error > 0.07, "cloudy_syrup {model}: {error}");
+    }
+
+    // Whole milk, the sphere of translucent_hg.json (197-360 mfp across, alpha' >
+    // 0.996): the better dipole within 3.1 %, as there.
+    let milk = row(&rows, "medium", "whole_milk");
+    assert_eq!(milk["transport"], "diffusion", "{milk}");
+    assert_eq!(milk["model"], "better_dipole", "{milk}");
+    assert!(milk["estimated_error"].as_f64().unwrap() < 0.045, "{milk}");
 }
 
 const INLINE: &str = r#"{
@@ -243,6 +433,9 @@ fn table_output_and_table_media() {
         "band-averaged coefficients change",
         "is null (no surface)",
         "5th percentile of 4096 inward chords",
+        // What the table needs (src/medium/needs.rs): the fog's droplets reach x ~ 600.
+        "the table's coefficients must be within",
+        "Mie series of",
     ] {
         assert!(text.contains(expected), "{expected:?} missing in\n{text}");
     }
@@ -352,7 +545,7 @@ fn render_auto(scene: &Path, tolerance: &str, out: &Path) -> Output {
 
 /// `render --auto` applies the advice and records it: the dense spheres render with a
 /// diffusion integrator when every medium is within the tolerance (10 %: the worst,
-/// marble, is 5-6 % off with the standard dipole), and with volpath when one medium
+/// skim milk, is ~5 % off with the better dipole), and with volpath when one medium
 /// needs volumetric transport (2 %); the EXR header's `microscatterAuto` says which
 /// and why, and `integrator` agrees. `--auto` with `--integrator` is refused.
 #[test]

@@ -115,6 +115,8 @@ pub mod fresnel_moments;
 pub mod profile;
 pub mod reference;
 pub mod single_scattering;
+pub mod sphere_exitance;
+pub mod sphere_walk;
 pub mod standard_dipole;
 pub mod study;
 
@@ -130,6 +132,8 @@ pub use profile::{
 };
 pub use reference::{random_walk, Incidence, RandomWalkConfig, RandomWalkResult};
 pub use single_scattering::SingleScattering;
+pub use sphere_exitance::{sphere_exitance, SphereExitance};
+pub use sphere_walk::{sphere_walk, SphereWalkConfig, SphereWalkResult};
 pub use standard_dipole::StandardDipole;
 
 use crate::fresnel;

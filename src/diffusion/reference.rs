@@ -112,7 +112,7 @@ pub enum Incidence {
 
 /// `int_0^1 T(mu) 2 mu dmu`, the cosine-weighted mean Fresnel transmittance from
 /// outside into a medium of relative index `eta`.
-fn diffuse_transmittance(eta: f64) -> f64 {
+pub fn diffuse_transmittance(eta: f64) -> f64 {
     let rule = crate::quadrature::gauss_legendre(64);
     rule.nodes
         .iter()
@@ -151,64 +151,116 @@ impl RandomWalkConfig {
     }
 
     fn validate(&self) -> Result<(), DiffusionError> {
-        let bad = |field, value, reason| DiffusionError::InvalidRandomWalk {
-            field,
-            value,
-            reason,
-        };
-        for (field, value) in [("sigma_a", self.sigma_a), ("sigma_s", self.sigma_s)] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(DiffusionError::InvalidCoefficient {
-                    field,
-                    value,
-                    channel: None,
-                });
-            }
-        }
-        if self.sigma_a + self.sigma_s <= 0.0 {
-            return Err(bad(
-                "sigma_a + sigma_s",
-                self.sigma_a + self.sigma_s,
-                "it must be > 0",
-            ));
-        }
-        check_g(self.g, None)?;
-        check_eta(self.eta)?;
-        if self.walks == 0 {
-            return Err(bad("walks", 0.0, "it must be > 0"));
-        }
-        if self.max_events == 0 {
-            return Err(bad("max_events", 0.0, "it must be > 0"));
-        }
+        check_walk(
+            self.sigma_a,
+            self.sigma_s,
+            self.g,
+            self.eta,
+            self.walks,
+            self.max_events,
+            &self.bin_edges,
+        )?;
         if self.thickness <= 0.0 || self.thickness.is_nan() {
-            return Err(bad(
-                "thickness",
-                self.thickness,
-                "the slab thickness must be > 0 (f64::INFINITY for a semi-infinite medium)",
-            ));
-        }
-        if self.bin_edges.len() < 2 || self.bin_edges[0] != 0.0 {
-            return Err(bad(
-                "bin_edges[0]",
-                self.bin_edges.first().copied().unwrap_or(f64::NAN),
-                "the edges must start at 0 and hold at least two values",
-            ));
-        }
-        for (i, w) in self.bin_edges.windows(2).enumerate() {
-            if !(w[1] > w[0] && w[1].is_finite()) {
-                return Err(bad(
-                    "bin_edges",
-                    w[1],
-                    if i == 0 {
-                        "the edges must be finite and strictly ascending (bin_edges[1])"
-                    } else {
-                        "the edges must be finite and strictly ascending"
-                    },
-                ));
-            }
+            return Err(DiffusionError::InvalidRandomWalk {
+                field: "thickness",
+                value: self.thickness,
+                reason: "the slab thickness must be > 0 (f64::INFINITY for a semi-infinite medium)",
+            });
         }
         Ok(())
     }
+}
+
+/// The checks every random walk's configuration shares (the slab's here, the
+/// sphere's in `sphere_walk.rs`): coefficients, `g`, `eta`, counts and bin edges, each
+/// error naming the field and the value.
+pub(super) fn check_walk(
+    sigma_a: f64,
+    sigma_s: f64,
+    g: f64,
+    eta: f64,
+    walks: u64,
+    max_events: u64,
+    bin_edges: &[f64],
+) -> Result<(), DiffusionError> {
+    let bad = |field, value, reason| DiffusionError::InvalidRandomWalk {
+        field,
+        value,
+        reason,
+    };
+    for (field, value) in [("sigma_a", sigma_a), ("sigma_s", sigma_s)] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(DiffusionError::InvalidCoefficient {
+                field,
+                value,
+                channel: None,
+            });
+        }
+    }
+    if sigma_a + sigma_s <= 0.0 {
+        return Err(bad(
+            "sigma_a + sigma_s",
+            sigma_a + sigma_s,
+            "it must be > 0",
+        ));
+    }
+    check_g(g, None)?;
+    check_eta(eta)?;
+    if walks == 0 {
+        return Err(bad("walks", 0.0, "it must be > 0"));
+    }
+    if max_events == 0 {
+        return Err(bad("max_events", 0.0, "it must be > 0"));
+    }
+    if bin_edges.len() < 2 || bin_edges[0] != 0.0 {
+        return Err(bad(
+            "bin_edges[0]",
+            bin_edges.first().copied().unwrap_or(f64::NAN),
+            "the edges must start at 0 and hold at least two values",
+        ));
+    }
+    for (i, w) in bin_edges.windows(2).enumerate() {
+        if !(w[1] > w[0] && w[1].is_finite()) {
+            return Err(bad(
+                "bin_edges",
+                w[1],
+                if i == 0 {
+                    "the edges must be finite and strictly ascending (bin_edges[1])"
+                } else {
+                    "the edges must be finite and strictly ascending"
+                },
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The radial bins of `edges` from their sums (per bin: total, single, multiple; sum and
+/// sum of squares) over `n` walks, per unit area of each annulus clipped at `max_radius`
+/// (`f64::INFINITY` for a slab; a sphere's diameter, beyond which no chord reaches; a
+/// bin wholly beyond it is 0).
+pub(super) fn radial_bins(
+    sums: &[[f64; 6]],
+    edges: &[f64],
+    n: f64,
+    max_radius: f64,
+) -> Vec<RadialBin> {
+    sums.iter()
+        .enumerate()
+        .map(|(j, s)| {
+            let (r0, r1) = (edges[j], edges[j + 1]);
+            let (a0, a1) = (r0.min(max_radius), r1.min(max_radius));
+            let area = std::f64::consts::PI * (a1 * a1 - a0 * a0);
+            let scale = if area > 0.0 { 1.0 / area } else { 0.0 };
+            RadialBin {
+                r0,
+                r1,
+                total: Estimate::from_sums(s[0], s[1], n, scale),
+                single: Estimate::from_sums(s[2], s[3], n, scale),
+                multiple: Estimate::from_sums(s[4], s[5], n, scale),
+            }
+        })
+        .collect()
 }
 
 /// A Monte Carlo estimate with its standard error.
@@ -221,7 +273,7 @@ pub struct Estimate {
 impl Estimate {
     /// From the sum and the sum of squares of `n` independent per-walk values, scaled by
     /// `scale` (the mean is `scale sum / n`).
-    fn from_sums(sum: f64, sum_sq: f64, n: f64, scale: f64) -> Estimate {
+    pub(super) fn from_sums(sum: f64, sum_sq: f64, n: f64, scale: f64) -> Estimate {
         let mean = sum / n;
         let var = (sum_sq / n - mean * mean).max(0.0) / (n - 1.0).max(1.0);
         Estimate {
@@ -366,14 +418,14 @@ impl Sums {
     }
 }
 
-const CHUNK: u64 = 4096;
+pub(super) const CHUNK: u64 = 4096;
 /// Below this weight a walk plays Russian roulette (survival probability `w /
 /// ROULETTE_WEIGHT`, weight raised to `ROULETTE_WEIGHT`).
-const ROULETTE_WEIGHT: f64 = 0.05;
+pub(super) const ROULETTE_WEIGHT: f64 = 0.05;
 
 /// A uniformly distributed unit vector (the isotropic phase function, sampled without
 /// building a frame around the incident direction).
-fn uniform_sphere(u: [f64; 2]) -> glam::DVec3 {
+pub(super) fn uniform_sphere(u: [f64; 2]) -> glam::DVec3 {
     let z = 1.0 - 2.0 * u[0];
     let r = ((1.0 - z) * (1.0 + z)).max(0.0).sqrt();
     let (sin, cos) = (std::f64::consts::TAU * u[1]).sin_cos();
@@ -401,20 +453,7 @@ pub fn random_walk(config: &RandomWalkConfig) -> Result<RandomWalkResult, Diffus
     }
 
     let n = config.walks as f64;
-    let bins = (0..n_bins)
-        .map(|j| {
-            let (r0, r1) = (config.bin_edges[j], config.bin_edges[j + 1]);
-            let area = std::f64::consts::PI * (r1 * r1 - r0 * r0);
-            let s = &sums.bin[j];
-            RadialBin {
-                r0,
-                r1,
-                total: Estimate::from_sums(s[0], s[1], n, 1.0 / area),
-                single: Estimate::from_sums(s[2], s[3], n, 1.0 / area),
-                multiple: Estimate::from_sums(s[4], s[5], n, 1.0 / area),
-            }
-        })
-        .collect();
+    let bins = radial_bins(&sums.bin, &config.bin_edges, n, f64::INFINITY);
     let [reflectance, reflectance_single, reflectance_multiple, reflectance_unscattered] =
         face_estimates(&sums.reflectance, n);
     let [transmittance, transmittance_single, transmittance_multiple, transmittance_unscattered] =

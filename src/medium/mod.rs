@@ -22,6 +22,7 @@
 pub mod config;
 pub mod ensemble;
 pub mod material;
+pub mod needs;
 pub mod presets;
 pub mod size_distribution;
 pub mod study;

@@ -8,7 +8,7 @@
 //! | input of [`MediumCase`] | taken from |
 //! |---|---|
 //! | `channels` | the built medium (so `scale`, `albedo`/`sigma_t`, `scene_unit_mm` are applied as the renderer applies them): `sigma_s`, `sigma_t - sigma_s`, the phase function's mean cosine per channel; a grid's at density 1 |
-//! | `thickness` | the objects that hold the medium as `interior`: a sphere's diameter, a mesh's thinnest part ([`microscatter_render::scene::thickness`]); with several objects the thinnest; `inf` for a medium in no object (the camera's, an exterior) |
+//! | `shape` | the objects that hold the medium as `interior`, the thinnest if several (a sphere's thickness is its diameter, a mesh's its thinnest part, [`microscatter_render::scene::thickness`]): a sphere is [`Shape::Sphere`] of its radius (walked as itself), a mesh [`Shape::Slab`] of its thickness; a semi-infinite slab for a medium in no object (the camera's, an exterior) |
 //! | `eta` | the thinnest object's boundary: `int_ior / ext_ior` of a (rough) dielectric, 1 otherwise |
 //! | `diffusion_blocker` | why the diffusion integrators cannot render it: any enclosing object's boundary that is not a smooth dielectric, a mesh whose thickness cannot be measured, the camera inside it, or no enclosing object at all |
 //! | `homogeneous` | whether the built medium is homogeneous (a grid is not) |
@@ -28,10 +28,11 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use microscatter::advisor::{
-    advise_medium, advise_rough_conductor, Advice, AdvisorOptions, Channels, ColorChoice,
-    MaterialAdvice, MediumCase, PhaseChoice, Spectra, Transport,
+    advise_medium, advise_rough_conductor, coefficient_tolerance, Advice, AdvisorOptions, Channels,
+    ColorChoice, MaterialAdvice, MediumCase, PhaseChoice, Shape, Spectra, Transport,
 };
 use microscatter::diffusion::ModelKind;
+use microscatter::medium::needs::{table_needs, TableNeeds};
 use microscatter::medium::MediumTable;
 use microscatter::phase::HgError;
 use microscatter_render::materials::Material;
@@ -74,6 +75,8 @@ struct Enclosure {
     what: String,
     /// Thickness (scene units) and how it was measured, or why it could not be.
     thickness: Result<(f64, String), String>,
+    /// The radius (scene units) if the object is an analytic sphere.
+    sphere_radius: Option<f64>,
     /// `n_inside / n_outside` of the boundary (1 without an interface).
     eta: f64,
     /// Why the diffusion integrators cannot render this object, if so.
@@ -88,6 +91,8 @@ struct MediumInput {
     context: String,
     /// Anything not measured.
     notes: Vec<String>,
+    /// The table of a `table` medium.
+    table: Option<MediumTable>,
 }
 
 /// One line of the output.
@@ -97,6 +102,8 @@ enum Row {
         advice: Box<Advice>,
         context: String,
         notes: Vec<String>,
+        /// What a `table` medium's table needs.
+        table: Option<TableNeeds>,
     },
     Material {
         name: String,
@@ -170,12 +177,27 @@ fn advise_rows(
         bar.set_message(input.name.clone());
         let advice = advise_medium(&input.case, options)
             .map_err(|e| format!("{}: media.{}: {e}", scene_path.display(), input.name))?;
+        // The table may add what the models leave of the tolerance (at least a tenth).
+        let table = match &input.table {
+            Some(t) => {
+                let share =
+                    (options.tolerance - advice.estimated_error).max(options.tolerance / 10.0);
+                let tol = coefficient_tolerance(&input.case, share)
+                    .map_err(|e| format!("media.{}: {e}", input.name))?;
+                Some(
+                    table_needs(t, tol)
+                        .map_err(|e| format!("media.{}: its table: {e}", input.name))?,
+                )
+            }
+            None => None,
+        };
         bar.inc(1);
         rows.push(Row::Medium {
             name: input.name,
             advice: Box::new(advice),
             context: input.context,
             notes: input.notes,
+            table,
         });
     }
     bar.finish_and_clear();
@@ -455,11 +477,14 @@ fn enclosures(desc: &SceneDescription, scene: &Scene) -> Vec<(String, Enclosure)
         let Some(medium) = &common.interior else {
             continue;
         };
+        let built_sphere = if is_sphere {
+            scene.geometry.spheres().get(k)
+        } else {
+            None
+        };
+        let sphere_radius = built_sphere.map(|s| 0.5 * sphere_thickness(s));
         let thickness = if is_sphere {
-            scene
-                .geometry
-                .spheres()
-                .get(k)
+            built_sphere
                 .map(|s| (sphere_thickness(s), "its diameter".to_string()))
                 .ok_or_else(|| format!("{what}: not in the built scene"))
         } else {
@@ -488,6 +513,7 @@ fn enclosures(desc: &SceneDescription, scene: &Scene) -> Vec<(String, Enclosure)
             Enclosure {
                 what,
                 thickness,
+                sphere_radius,
                 eta,
                 blocker,
             },
@@ -509,14 +535,17 @@ fn channels(medium: &Medium) -> Channels {
     }
 }
 
-/// A table medium's spectra (per scene unit) and each band's HG L1 error, reading the
-/// table the renderer read.
+/// What the advisor reads from a `table` medium's table.
+type TableInputs = (Option<Spectra>, Option<[f64; 3]>, Option<MediumTable>);
+
+/// A table medium's spectra (per scene unit), each band's HG L1 error and the table,
+/// reading the table the renderer read.
 fn table_inputs(
     desc: &MediumDescription,
     base_dir: &Path,
     channels: &Channels,
     notes: &mut Vec<String>,
-) -> Result<(Option<Spectra>, Option<[f64; 3]>), String> {
+) -> Result<TableInputs, String> {
     let MediumDescription::Table {
         path,
         scene_unit_mm,
@@ -524,7 +553,7 @@ fn table_inputs(
         ..
     } = desc
     else {
-        return Ok((None, None));
+        return Ok((None, None, None));
     };
     let file = base_dir.join(path);
     let text = std::fs::read_to_string(&file)
@@ -563,7 +592,7 @@ fn table_inputs(
             }
         }
     };
-    Ok((Some(spectra), l1))
+    Ok((Some(spectra), l1, Some(table)))
 }
 
 /// The advisor's case for every medium of the scene.
@@ -636,7 +665,7 @@ fn medium_inputs(
         blockers.dedup();
         let blocker = (!blockers.is_empty()).then(|| blockers.join("; and "));
 
-        let (thickness, eta, context) = match thinnest {
+        let (shape, eta, context) = match thinnest {
             Some((e, (t, how))) => {
                 let place = if mine.len() == 1 {
                     format!("inside {}", e.what)
@@ -644,14 +673,21 @@ fn medium_inputs(
                     let list: Vec<&str> = mine.iter().map(|e| e.what.as_str()).collect();
                     format!("inside {}; the thinnest, {},", list.join(", "), e.what)
                 };
+                // A sphere is walked as itself, anything else as a slab of its thickness.
+                let shape = match e.sphere_radius {
+                    Some(radius) => Shape::Sphere { radius },
+                    None => Shape::Slab { thickness: *t },
+                };
                 (
-                    *t,
+                    shape,
                     e.eta,
                     format!("{place} is {} scene units thick ({how})", num(*t)),
                 )
             }
             None => (
-                f64::INFINITY,
+                Shape::Slab {
+                    thickness: f64::INFINITY,
+                },
                 mine.first().map_or(1.0, |e| e.eta),
                 if mine.is_empty() {
                     "inside no shape: advised as a semi-infinite slab".to_string()
@@ -662,14 +698,15 @@ fn medium_inputs(
             ),
         };
         let channels = channels(medium);
-        let (spectra, hg_l1) = table_inputs(&desc.media[name], base_dir, &channels, &mut notes)
-            .map_err(|e| format!("media.{name}: {e}"))?;
+        let (spectra, hg_l1, table) =
+            table_inputs(&desc.media[name], base_dir, &channels, &mut notes)
+                .map_err(|e| format!("media.{name}: {e}"))?;
         inputs.push(MediumInput {
             name: name.clone(),
             case: MediumCase {
                 channels,
                 eta,
-                thickness,
+                shape,
                 diffusion_blocker: blocker,
                 homogeneous: matches!(medium.kind, MediumKind::Homogeneous(_)),
                 spectra,
@@ -677,6 +714,7 @@ fn medium_inputs(
             },
             context,
             notes,
+            table,
         });
     }
     Ok(inputs)
@@ -725,6 +763,7 @@ fn row_json(row: &Row) -> Value {
             advice,
             context,
             notes,
+            table,
         } => {
             let model = match advice.transport {
                 Transport::Diffusion(m) => Some(integrator_type(m)),
@@ -749,8 +788,15 @@ fn row_json(row: &Row) -> Value {
                 "model": model,
                 "phase": advice.phase.name(),
                 "color": advice.color.name(),
-                "reason": medium_reason(advice, context, notes),
+                "reason": medium_reason(advice, context, notes, table.as_ref()),
                 "estimated_error": advice.estimated_error,
+                "table": table.as_ref().map(|n| json!({
+                    "coefficient_tolerance": n.tolerance,
+                    "largest_size_parameter": n.largest_size_parameter,
+                    "mie_terms": n.mie_terms,
+                    "radius_nodes": n.radius_nodes,
+                    "wavelength_step_nm": n.wavelength_step_nm,
+                })),
                 // serde_json writes the infinite thickness of an unbounded medium as null.
                 "thickness_mfp": tc.thickness_mfp,
                 "albedo_reduced": tc.albedo_reduced,
@@ -770,13 +816,41 @@ fn row_json(row: &Row) -> Value {
 }
 
 /// Where the medium is, then the advisor's reason, then anything not measured.
-fn medium_reason(advice: &Advice, context: &str, notes: &[String]) -> String {
+fn medium_reason(
+    advice: &Advice,
+    context: &str,
+    notes: &[String],
+    table: Option<&TableNeeds>,
+) -> String {
     let mut s = format!("{context}; {}", advice.reason);
+    if let Some(t) = table {
+        s.push_str("; ");
+        s.push_str(&table_sentence(t));
+    }
     for n in notes {
         s.push_str("; ");
         s.push_str(n);
     }
     s
+}
+
+/// What a table needs, in one sentence.
+fn table_sentence(t: &TableNeeds) -> String {
+    let nodes = match t.radius_nodes {
+        Some(n) => format!("{n} radius nodes per constituent (a fixed rule) suffice"),
+        None => "no fixed rule up to 480 radius nodes suffices (keep the adaptive one)".into(),
+    };
+    let step = match t.wavelength_step_nm {
+        Some(s) => format!("a {s} nm wavelength step"),
+        None => "the table's own wavelength grid (no coarser subsampling is within it)".into(),
+    };
+    format!(
+        "the table's coefficients must be within {} relative: {nodes}, with {step}, \
+         and Mie series of {} terms at its largest size parameter, x = {:.4}",
+        pct(t.tolerance),
+        t.mie_terms,
+        t.largest_size_parameter
+    )
 }
 
 /// The scene has one integrator: the diffusion models that keep every medium advised
@@ -837,6 +911,7 @@ fn print_table(scene: &Path, options: &AdvisorOptions, rows: &[Row]) {
                 advice,
                 context,
                 notes,
+                table,
             } => {
                 let transport = match advice.transport {
                     Transport::Diffusion(m) => {
@@ -859,6 +934,9 @@ fn print_table(scene: &Path, options: &AdvisorOptions, rows: &[Row]) {
                     &advice.color_advice.reason,
                 ] {
                     println!("    {r}");
+                }
+                if let Some(t) = table {
+                    println!("    {}", table_sentence(t));
                 }
                 for n in notes {
                     println!("    note: {n}");

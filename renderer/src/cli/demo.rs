@@ -223,6 +223,7 @@ fn render_scene(job: &RenderJob, png: &std::path::Path, quick: bool) -> Result<S
         &RenderSettings {
             spp,
             seed: desc.sampler.seed,
+            sampler: desc.sampler.kind,
             time_budget: None,
             progress: true,
         },

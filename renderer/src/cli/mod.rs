@@ -1,6 +1,7 @@
 //! Subcommands of the `microscatter` program, one file each.
 
 pub mod advise;
+pub mod advisor_charts;
 pub mod bench;
 pub mod brdf;
 pub mod demo;

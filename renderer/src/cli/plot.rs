@@ -70,11 +70,14 @@ pub enum Which {
     /// Error of the diffusion BSSRDF models against a random walk, against albedo and
     /// slab thickness (about 30 s; not part of `all`).
     Diffusion,
+    /// The advisor's phase and colour criteria for every named medium against the
+    /// slab thickness (about two minutes; not part of `all`).
+    Advisor,
     /// Every chart (the medium charts of TABLE, or of the milk preset without one);
-    /// `volumetric-convergence` and `diffusion` excepted.
+    /// `volumetric-convergence`, `diffusion` and `advisor` excepted.
     All,
-    /// The atlas: every chart this program draws, `all` plus `volumetric-convergence`
-    /// and `diffusion` (several minutes). The charts of the side-by-side comparisons with
+    /// The atlas: every chart this program draws, `all` plus `volumetric-convergence`,
+    /// `diffusion` and `advisor` (several minutes). The charts of the side-by-side comparisons with
     /// Mitsuba come from the scripts in `benches/` (`plots/README.md` lists both).
     Atlas,
 }
@@ -92,7 +95,8 @@ pub enum Which {
 `brdf` writes brdf_lobes.{svg,png}, brdf_albedo.{svg,png} and the microgeometry charts;
 `microgeometry` writes only brdf_microgeometry{,_surfaces,_speed_accuracy}.{svg,png};
 `volumetric-convergence` writes render_fog_speed_accuracy.{svg,png};
-`diffusion` writes diffusion_error.{svg,png}; `atlas` writes all of them.
+`diffusion` writes diffusion_error.{svg,png}; `advisor` writes advisor_criteria.{svg,png};
+`atlas` writes all of them.
 Existing files are overwritten only if microscatter wrote them.")]
 pub struct PlotArgs {
     /// Which chart(s) to write.
@@ -164,12 +168,19 @@ fn write_charts_for(
         .map_err(|e| format!("creating output directory {}: {e}", out.display()))?;
     if which == Which::Atlas {
         let mut written = write_charts_for(Which::All, table, out, quick, set)?;
-        for more in [Which::VolumetricConvergence, Which::Diffusion] {
+        for more in [
+            Which::VolumetricConvergence,
+            Which::Diffusion,
+            Which::Advisor,
+        ] {
             written.extend(write_charts_for(more, None, out, quick, set)?);
         }
         return Ok(written);
     }
     let mut written = Vec::new();
+    if which == Which::Advisor {
+        written.extend(super::advisor_charts::advisor_criteria_chart(out, quick)?);
+    }
     if matches!(which, Which::MieConvergence | Which::All) {
         written.extend(mie_convergence_chart(set, out)?);
         written.extend(mie_speed_accuracy_chart(set, out, quick)?);
