@@ -380,10 +380,12 @@ fn chi_square(
     domain: Domain,
     pdf: impl Fn(DVec3) -> f64,
     seed: u64,
+    quadrature: (f64, usize),
 ) -> ChiSquareResult {
     let mut lobe_rng = Pcg32::new(seed, 99);
     ChiSquareTest::new(30, 24)
         .with_domain(domain)
+        .with_quadrature(quadrature.0, quadrature.1)
         .with_significance(0.01)
         .with_test_count(CHI_SQUARE_TESTS)
         .run(
@@ -407,12 +409,19 @@ fn chi_square_cases(filter: impl Fn(&Case) -> bool, seed: u64) {
         };
         for (j, &wo) in case.wos.iter().enumerate() {
             let m = &case.material;
+            // The MERL sampler's density is piecewise constant in the half vector.
+            let tolerance = if case.name.starts_with("merl") {
+                (1e-5, 32)
+            } else {
+                (1e-9, 512)
+            };
             let result = chi_square(
                 m,
                 wo,
                 domain,
                 |wi| m.pdf(wo, wi),
                 seed + 10 * i as u64 + j as u64,
+                tolerance,
             );
             assert!(result.passed(), "{} wo = {wo:?}: {result}", case.name);
         }
@@ -450,7 +459,26 @@ fn chi_square_detects_a_wrong_pdf() {
         false,
     ));
     let wo = direction(45.0, 30.0);
-    let result = chi_square(&m, wo, Domain::Hemisphere, |wi| wrong.pdf(wo, wi), 4000);
+    let result = chi_square(
+        &m,
+        wo,
+        Domain::Hemisphere,
+        |wi| wrong.pdf(wo, wi),
+        4000,
+        (1e-9, 512),
+    );
+    assert!(!result.passed(), "{result}");
+    // And with the looser quadrature of the MERL cases: the tabulated sampler of the
+    // GGX 0.3 table against the cosine density it replaced.
+    let m = merl_gold();
+    let result = chi_square(
+        m,
+        wo,
+        Domain::Hemisphere,
+        |wi| wi.z.max(0.0) / PI,
+        4001,
+        (1e-5, 32),
+    );
     assert!(!result.passed(), "{result}");
 }
 
@@ -1188,6 +1216,95 @@ fn merl_eval_is_the_table() {
         for c in 0..3 {
             assert!(close(f[c], ALBEDO[c] / PI, 1e-12), "{f:?}");
         }
-        assert!(close(m.pdf(wo, wi), wi.z / PI, 1e-15));
+        // The sampler tabulates this table's lobe, the cosine, piecewise constant in
+        // the half vector: its density is the cosine's to within the variation of
+        // the density over one cell (rows of up to 2.8 degrees, columns of 5.6).
+        let (pdf, cosine) = (m.pdf(wo, wi), wi.z / PI);
+        assert!(close(pdf, cosine, 0.1), "pdf {pdf} against cos/pi {cosine}");
+    }
+}
+
+/// MERL table of a GGX (alpha 0.08) gold conductor: a sharp lobe (generated once per
+/// process).
+fn merl_sharp_gold() -> &'static Material {
+    static M: OnceLock<Material> = OnceLock::new();
+    M.get_or_init(|| {
+        let lobes = gold_etas().map(|eta| {
+            bsdf::RoughConductor::new(
+                ndf(DistributionName::Ggx, 0.08),
+                Masking::HeightCorrelated,
+                Fresnel::conductor(eta).unwrap(),
+            )
+        });
+        merl_material(
+            "sharp_gold",
+            &MerlBrdf::from_fn(|wi, wo| lobes.map(|l| l.f(wo, wi))),
+        )
+    })
+}
+
+/// Mean and variance per sample of the green-channel albedo estimate `f cos / pdf`
+/// with `n` samples of the material's sampler, and with `n` cosine-distributed samples.
+fn merl_estimates(m: &Material, wo: DVec3, n: usize, seed: u64) -> [(f64, f64); 2] {
+    let moments = |w: &mut dyn FnMut() -> f64| {
+        let (mut s, mut s2) = (0.0, 0.0);
+        for _ in 0..n {
+            let v = w();
+            s += v;
+            s2 += v * v;
+        }
+        let mean = s / n as f64;
+        (mean, (s2 / n as f64 - mean * mean).max(0.0))
+    };
+    let mut rng = Pcg32::new(seed, 5);
+    let tabulated = moments(&mut || {
+        let (u_lobe, u) = (rng.next_f64(), rng.next_2d());
+        m.sample(wo, u_lobe, u).map_or(0.0, |s| s.weight()[1])
+    });
+    let mut rng = Pcg32::new(seed, 6);
+    let cosine = moments(&mut || {
+        let wi = microscatter::bsdf::lambertian::sample_cosine_hemisphere(rng.next_2d());
+        if wi.z > 0.0 {
+            m.eval(wo, wi)[1] * PI
+        } else {
+            0.0
+        }
+    });
+    [tabulated, cosine]
+}
+
+#[test]
+fn merl_sampling_follows_the_table_and_cuts_the_variance() {
+    // Both estimators are unbiased for the same albedo, so their means agree within 5
+    // combined standard errors; the tabulated one must have far less variance. The
+    // ratios measured here (2026-12-25, these seeds): GGX 0.3 gold 70-330x, GGX 0.08
+    // gold 240-2450x (growing towards grazing incidence). The thresholds sit a factor
+    // of 3 below the smallest, because the cosine estimator's variance is itself
+    // noisy: its weights are heavy-tailed, rare samples in the lobe dominate it.
+    let n = 200_000;
+    for (name, m, min_ratio) in [
+        ("ggx 0.3 gold", merl_gold(), 20.0),
+        ("ggx 0.08 gold", merl_sharp_gold(), 80.0),
+    ] {
+        for (k, wo) in [
+            direction(0.0, 0.0),
+            direction(45.0, 30.0),
+            direction(75.0, 200.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let [(mt, vt), (mc, vc)] = merl_estimates(m, wo, n, 40 + k as u64);
+            let se = ((vt + vc) / n as f64).sqrt();
+            println!("{name} wo {wo:.3?}: albedo {mt:.5} / {mc:.5}, variance {vt:.3e} / {vc:.3e}, ratio {:.1}", vc / vt);
+            assert!(
+                (mt - mc).abs() <= 5.0 * se,
+                "{name} wo {wo:?}: means {mt} and {mc}, se {se}"
+            );
+            assert!(
+                vc >= min_ratio * vt,
+                "{name} wo {wo:?}: variance {vt} tabulated, {vc} cosine"
+            );
+        }
     }
 }

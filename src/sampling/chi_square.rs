@@ -28,7 +28,8 @@
 //!   discontinuous along a curve (a BSDF's critical angle) converges linearly and may
 //!   stop at the cell limit, with its error estimate reported
 //!   ([`ChiSquareResult::quadrature_error`], ~1e-10 for the BSDF tests; the counts need
-//!   only be far more accurate than the `1/sqrt(E)` a cell resolves).
+//!   only be far more accurate than the `1/sqrt(E)` a cell resolves;
+//!   [`ChiSquareTest::with_quadrature`] loosens both limits for piecewise-constant pdfs).
 //! - **Missing samples.** A sampler may return `None` (no direction, e.g. a BSDF sample
 //!   below the horizon); such samples, and samples outside the domain, form one extra
 //!   cell whose expected count is `n (1 - int pdf dOmega)`, so a pdf that integrates to
@@ -117,6 +118,8 @@ pub struct ChiSquareTest {
     min_expected: f64,
     significance: f64,
     test_count: usize,
+    quadrature_tolerance: f64,
+    quadrature_cells: usize,
 }
 
 /// One cell of the comparison, as shown in the failure report.
@@ -261,6 +264,8 @@ impl ChiSquareTest {
             min_expected: 5.0,
             significance: 0.01,
             test_count: 1,
+            quadrature_tolerance: REL_TOL,
+            quadrature_cells: MAX_CELLS,
         }
     }
 
@@ -299,6 +304,27 @@ impl ChiSquareTest {
             "ChiSquareTest: min_expected is {min_expected}, but it must be > 0"
         );
         self.min_expected = min_expected;
+        self
+    }
+
+    /// How accurately each bin's expected probability is integrated: to `rel_tol`
+    /// relative (default 1e-9), with at most `max_cells` cells per bin (default 512).
+    /// A piecewise-constant pdf (a tabulated sampler) is discontinuous along curves
+    /// that cross the bins, where the adaptive quadrature converges only linearly and
+    /// would spend its full 512 cells on every bin; a looser limit (1e-5, 32 cells)
+    /// keeps the errors of the counts ([`ChiSquareResult::quadrature_error`] times the
+    /// sample count, spread over the bins) far below the `sqrt(E)` a bin resolves, at
+    /// a tenth of the cost.
+    ///
+    /// Panics unless `0 < rel_tol < 1e-3` and `max_cells >= 1`.
+    pub fn with_quadrature(mut self, rel_tol: f64, max_cells: usize) -> Self {
+        assert!(
+            rel_tol > 0.0 && rel_tol < 1e-3 && max_cells >= 1,
+            "ChiSquareTest: quadrature tolerance {rel_tol} must be in (0, 1e-3) and the cell \
+             limit {max_cells} at least 1"
+        );
+        self.quadrature_tolerance = rel_tol;
+        self.quadrature_cells = max_cells;
         self
     }
 
@@ -351,7 +377,13 @@ impl ChiSquareTest {
                     phi0: j as f64 * phi_width,
                     phi1: (j + 1) as f64 * phi_width,
                 };
-                let integral = integrator.integrate(&checked_pdf, cell, REL_TOL, ABS_TOL);
+                let integral = integrator.integrate_with_limit(
+                    &checked_pdf,
+                    cell,
+                    self.quadrature_tolerance,
+                    ABS_TOL,
+                    self.quadrature_cells,
+                );
                 if integral.value.is_nan() {
                     bad_pdf = true;
                 }
@@ -815,6 +847,18 @@ impl CellIntegrator {
 
     /// `int int f dmu dphi` over `cell` to `max(rel |value|, abs)` (see the type's docs).
     fn integrate(&self, f: &impl Fn(f64, f64) -> f64, cell: Cell, rel: f64, abs: f64) -> Integral {
+        self.integrate_with_limit(f, cell, rel, abs, MAX_CELLS)
+    }
+
+    /// [`CellIntegrator::integrate`] with at most `max_cells` cells.
+    fn integrate_with_limit(
+        &self,
+        f: &impl Fn(f64, f64) -> f64,
+        cell: Cell,
+        rel: f64,
+        abs: f64,
+        max_cells: usize,
+    ) -> Integral {
         if cell.mu1 <= cell.mu0 || cell.phi1 <= cell.phi0 {
             return Integral {
                 value: 0.0,
@@ -838,7 +882,7 @@ impl CellIntegrator {
                 break;
             }
             let worst = pieces.peek().expect("at least one cell");
-            if pieces.len() >= MAX_CELLS || worst.error == 0.0 {
+            if pieces.len() >= max_cells || worst.error == 0.0 {
                 converged = false;
                 break;
             }

@@ -8,26 +8,29 @@
 //! |---|---|---|
 //! | `path` | a `.binary` file (relative to the scene file), e.g. from `microscatter brdf table` | required |
 //!
-//! **Sampling** is cosine-weighted over the upper hemisphere (`pdf = cos theta_i / pi`),
-//! whatever the table holds: unbiased, but noisy for glossy tables. Importance sampling
-//! of the tabulated lobe (Dupuy & Jakob 2018) is left for later.
+//! **Sampling** follows the table: a piecewise-constant density of the half vector,
+//! tabulated per incident elevation from the table's own luminance times the cosine,
+//! mixed with 10 % cosine-weighted samples ([`MerlSampler`]; built once per table when
+//! it is read, about 0.5 million lookups).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::DVec3;
-use microscatter::bsdf::lambertian::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
 use microscatter::bsdf::merl::MerlError;
 use microscatter::bsdf::{Lobe, MerlBrdf};
 
+use super::merl_sampler::MerlSampler;
 use super::MaterialSample;
 use crate::scene::SceneError;
 use crate::spectrum::Spectrum;
 
-/// A MERL-layout table, shared (it is 34 MB) by every copy of the material.
+/// A MERL-layout table, shared (it is 34 MB) by every copy of the material, with its
+/// sampling tables.
 #[derive(Clone)]
 pub struct Merl {
     table: Arc<MerlBrdf>,
+    sampler: Arc<MerlSampler>,
     /// The file it was read from (empty for a table built in memory).
     path: PathBuf,
 }
@@ -54,6 +57,7 @@ impl Merl {
             SceneError::new(message).in_file(path)
         })?;
         Ok(Merl {
+            sampler: Arc::new(MerlSampler::new(&table)),
             table: Arc::new(table),
             path: path.to_path_buf(),
         })
@@ -62,6 +66,7 @@ impl Merl {
     /// A table already in memory.
     pub fn new(table: Arc<MerlBrdf>) -> Merl {
         Merl {
+            sampler: Arc::new(MerlSampler::new(&table)),
             table,
             path: PathBuf::new(),
         }
@@ -85,13 +90,11 @@ impl Merl {
         Spectrum(self.table.lookup(wi, wo).map(|v| v.max(0.0)))
     }
 
-    /// A cosine-distributed `wi` (`None` for `wo` behind the surface).
-    pub fn sample(&self, wo: DVec3, u: [f64; 2]) -> Option<MaterialSample> {
-        if wo.z <= 0.0 || wo.z.is_nan() {
-            return None;
-        }
-        let wi = sample_cosine_hemisphere(u);
-        let pdf = cosine_hemisphere_pdf(wi.z);
+    /// A `wi` from the tabulated density (`None` for `wo` behind the surface, or a half
+    /// vector that reflects below the horizon).
+    pub fn sample(&self, wo: DVec3, u_lobe: f64, u: [f64; 2]) -> Option<MaterialSample> {
+        let wi = self.sampler.sample(wo, u_lobe, u)?;
+        let pdf = self.sampler.pdf(wo, wi);
         (pdf > 0.0).then(|| MaterialSample {
             f: self.eval(wo, wi),
             wi,
@@ -101,8 +104,8 @@ impl Merl {
         })
     }
 
-    /// `cos theta_i / pi` in front, 0 otherwise (the Lambertian sampler's density).
+    /// The density of [`Merl::sample`] (0 unless both directions are in front).
     pub fn pdf(&self, wo: DVec3, wi: DVec3) -> f64 {
-        super::diffuse::front_cosine_pdf(wo, wi)
+        self.sampler.pdf(wo, wi)
     }
 }

@@ -8,7 +8,7 @@
 //! | `conductor` | [`Conductor`] | mirror, exact complex Fresnel per channel ([`microscatter::fresnel::conductor`]) | specular reflection | front | the mirror direction |
 //! | `rough_conductor` | [`RoughConductor`] | Cook-Torrance (Walter et al. 2007) with Smith height-correlated masking, per-channel Fresnel, optional Kulla-Conty 2017 compensation | glossy reflection | front | visible normals (Heitz & d'Eon 2014), plus a cosine lobe when compensated |
 //! | `rough_dielectric` | [`RoughDielectric`] | Walter et al. 2007 reflection and refraction, optional Kulla-Conty compensation (GGX) | glossy reflection + transmission | both | visible normals, then reflection with probability `F` |
-//! | `merl` | [`Merl`] | a MERL-layout table (Matusik et al. 2003), nearest cell | glossy reflection | front | cosine-weighted |
+//! | `merl` | [`Merl`] | a MERL-layout table (Matusik et al. 2003), nearest cell | glossy reflection | front | tabulated half-vector density, 10 % cosine |
 //! | `twosided` | [`Material::TwoSided`] | the inner opaque material on both sides (Mitsuba's `twosided`) | the inner's | both | the inner's, mirrored |
 //! | `null` | [`Material::Null`] | no surface (a medium boundary) | none | both | straight through |
 //!
@@ -54,6 +54,7 @@ pub mod dielectric;
 pub mod diffuse;
 pub mod energy_tables;
 pub mod merl;
+pub mod merl_sampler;
 pub mod rough_conductor;
 pub mod rough_dielectric;
 pub mod twosided;
@@ -228,7 +229,7 @@ impl Material {
             Material::Conductor(m) => m.sample(wo),
             Material::RoughConductor(m) => m.sample(wo, u_lobe, u),
             Material::RoughDielectric(m) => m.sample(wo, u_lobe, u),
-            Material::Merl(m) => m.sample(wo, u),
+            Material::Merl(m) => m.sample(wo, u_lobe, u),
             Material::TwoSided(m) => twosided::sample(m, wo, u_lobe, u),
             Material::Null => null_sample(wo),
         }
