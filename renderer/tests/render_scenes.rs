@@ -4,9 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
+use microscatter::bsdf::MerlBrdf;
 use microscatter_render::render::{render, RenderSettings};
 use microscatter_render::scene::{
-    load_description, CameraDescription, MediumDescription, PhaseDescription, SamplerKind, Scene,
+    load_description, CameraDescription, MaterialDescription, MediumDescription, PhaseDescription,
+    SamplerKind, Scene,
 };
 
 fn scene_path(name: &str) -> PathBuf {
@@ -176,19 +178,64 @@ fn mitsuba_xml_translucent_hg_renders_the_same_image_as_json() {
     assert!(mean > 0.05 && mean < 5.0, "mean {mean}");
 }
 
-/// Every scene file in renderer/scenes loads and builds without warnings.
+/// Every scene file in renderer/scenes loads and builds without warnings. MERL tables
+/// under `tables/brdf/` are generated, not committed (tables/README.md): where one is
+/// missing, the build must fail naming it, and the scene must build with a stand-in
+/// table in its place.
 #[test]
 fn every_bundled_scene_builds() {
     let mut count = 0;
+    let stand_in = std::env::temp_dir().join(format!(
+        "microscatter-scenes-{}-stand-in.binary",
+        std::process::id()
+    ));
     for entry in std::fs::read_dir(scene_path("")).unwrap() {
         let path = entry.unwrap().path();
         let ext = path.extension().and_then(|e| e.to_str());
         if matches!(ext, Some("json") | Some("xml")) {
             let loaded = load_description(&path).unwrap_or_else(|e| panic!("{e}"));
-            Scene::build(&loaded.description, &loaded.base_dir)
+            let mut desc = loaded.description;
+            let missing: Vec<String> = desc
+                .materials
+                .iter()
+                .filter_map(|(name, m)| match m {
+                    MaterialDescription::Merl { path: table }
+                        if !loaded.base_dir.join(table).exists() =>
+                    {
+                        assert!(
+                            table.starts_with("../../tables/brdf"),
+                            "{}: material {name} reads {}, which is missing and not a generated table",
+                            path.display(),
+                            table.display()
+                        );
+                        Some(name.clone())
+                    }
+                    _ => None,
+                })
+                .collect();
+            if !missing.is_empty() {
+                let e = Scene::build(&desc, &loaded.base_dir)
+                    .unwrap_err()
+                    .to_string();
+                assert!(e.contains("tables/brdf/"), "{}: {e}", path.display());
+                if !stand_in.exists() {
+                    let table = MerlBrdf::from_fn(|_, _| [0.5 / std::f64::consts::PI; 3]);
+                    std::fs::write(&stand_in, table.to_bytes()).unwrap();
+                }
+                for name in missing {
+                    desc.materials.insert(
+                        name,
+                        MaterialDescription::Merl {
+                            path: stand_in.clone(),
+                        },
+                    );
+                }
+            }
+            Scene::build(&desc, &loaded.base_dir)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             count += 1;
         }
     }
+    let _ = std::fs::remove_file(&stand_in);
     assert!(count >= 6, "found {count} scenes");
 }

@@ -95,6 +95,23 @@ struct TableArgs {
     out: std::path::PathBuf,
 }
 
+/// Write the table `microscatter brdf table ARGS --out OUT` writes (for `demo`, which
+/// renders a scene with it). Refuses to overwrite what microscatter did not write, as
+/// the command does.
+pub fn write_table_from_args(args: &[&str], out: &std::path::Path) -> CliResult {
+    #[derive(clap::Parser)]
+    struct TableCommand {
+        #[command(flatten)]
+        table: TableArgs,
+    }
+    let mut argv: Vec<std::ffi::OsString> = vec!["table".into()];
+    argv.extend(args.iter().map(Into::into));
+    argv.extend(["--out".into(), out.as_os_str().to_owned()]);
+    let parsed = <TableCommand as clap::Parser>::try_parse_from(argv)
+        .map_err(|e| format!("brdf table {}: {e}", args.join(" ")))?;
+    run_table(parsed.table)
+}
+
 fn run_table(a: TableArgs) -> CliResult {
     use microscatter::bsdf::merl;
     use microscatter::bsdf::{Bsdf, CompensatedConductor, MerlBrdf, RoughConductor};

@@ -160,7 +160,7 @@ pub fn run(args: DemoArgs) -> CliResult {
     for job in RENDERS {
         println!("   {} ({}.json):", job.what, job.scene);
         let png = args.out.join(format!("render_{}.png", job.scene));
-        let rendered = render_scene(job, &png, args.quick)?;
+        let rendered = render_scene(job, &png, &args.tables, args.quick)?;
         println!("   {rendered}");
         println!("   wrote {}", png.display());
     }
@@ -176,6 +176,18 @@ struct RenderJob {
     spp: u32,
     quick_size: (u32, u32),
     quick_spp: u32,
+    /// BRDF tables the scene reads, written first.
+    tables: &'static [TableJob],
+}
+
+/// A MERL table a scene's material reads: written by `brdf table ARGS` (plus
+/// `quick_args` in quick mode) into `TABLES/brdf/FILE`, and the material `material`
+/// pointed at it (the scene names the same file under the repository's `tables/`).
+struct TableJob {
+    material: &'static str,
+    file: &'static str,
+    args: &'static [&'static str],
+    quick_args: &'static [&'static str],
 }
 
 const RENDERS: &[RenderJob] = &[
@@ -185,6 +197,29 @@ const RENDERS: &[RenderJob] = &[
         spp: 256,
         quick_size: (128, 128),
         quick_spp: 16,
+        tables: &[],
+    },
+    RenderJob {
+        scene: "cornell_box_microgeometry",
+        what: "gold measured on a random Beckmann surface (left, a BRDF table from \
+               microgeometry) against the single-scattering formula (right), path tracing",
+        spp: 64,
+        quick_size: (64, 64),
+        quick_spp: 4,
+        tables: &[TableJob {
+            material: "measured_gold",
+            file: "gold_beckmann_0.5_microgeometry.binary",
+            args: &[
+                "--microgeometry",
+                "--model",
+                "beckmann",
+                "--alpha",
+                "0.5",
+                "--material",
+                "gold",
+            ],
+            quick_args: &["--rays-per-cell", "2", "--size", "128"],
+        }],
     },
     RenderJob {
         scene: "cornell_box_fog",
@@ -192,6 +227,7 @@ const RENDERS: &[RenderJob] = &[
         spp: 64,
         quick_size: (96, 96),
         quick_spp: 4,
+        tables: &[],
     },
     RenderJob {
         scene: "translucent",
@@ -199,13 +235,21 @@ const RENDERS: &[RenderJob] = &[
         spp: 32,
         quick_size: (64, 40),
         quick_spp: 1,
+        tables: &[],
     },
 ];
 
 /// Render a bundled scene into `png` and describe the render in one line.
-fn render_scene(job: &RenderJob, png: &std::path::Path, quick: bool) -> Result<String, String> {
+fn render_scene(
+    job: &RenderJob,
+    png: &std::path::Path,
+    tables: &std::path::Path,
+    quick: bool,
+) -> Result<String, String> {
     use microscatter_render::render::{render, RenderSettings};
-    use microscatter_render::scene::{load_description, CameraDescription, Scene};
+    use microscatter_render::scene::{
+        load_description, CameraDescription, MaterialDescription, Scene,
+    };
 
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("scenes")
@@ -216,6 +260,32 @@ fn render_scene(job: &RenderJob, png: &std::path::Path, quick: bool) -> Result<S
     if quick {
         let CameraDescription::Perspective { width, height, .. } = &mut desc.camera;
         (*width, *height) = job.quick_size;
+    }
+    for t in job.tables {
+        let dir = tables.join("brdf");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("creating directory {}: {e}", dir.display()))?;
+        let out = dir.join(t.file);
+        let mut table_args = t.args.to_vec();
+        if quick {
+            table_args.extend(t.quick_args);
+        }
+        println!(
+            "   brdf table {} --out {}",
+            table_args.join(" "),
+            out.display()
+        );
+        super::brdf::write_table_from_args(&table_args, &out)?;
+        let path = std::path::absolute(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+        match desc.materials.get_mut(t.material) {
+            Some(m @ MaterialDescription::Merl { .. }) => *m = MaterialDescription::Merl { path },
+            _ => {
+                return Err(format!(
+                    "renderer/scenes/{}.json: the demo expects a merl material {:?}",
+                    job.scene, t.material
+                ))
+            }
+        }
     }
     let scene = Scene::build(&desc, &loaded.base_dir).map_err(|e| e.to_string())?;
     let output = render(
