@@ -132,6 +132,11 @@
 //! each weighted by its share of the light leaving (the walk's scattered light and
 //! unscattered transmittance): `e_c = (R e_R + T e_T) / (R + T)`. Only table media have
 //! spectra; media given in RGB are RGB by definition (error 0).
+//!
+//! The renderer's spectral mode (`render --spectral-media K`) averages K wavelengths per
+//! band, the equal-weight strata of [`crate::colorimetry::rgb_band_strata`]; the same
+//! `e_c` with the strata's means in place of the band averages is its error,
+//! [`ColorCriterion::spectral_errors`] for each K of [`SPECTRAL_PASSES`].
 
 use crate::colorimetry::{cie, interpolate, rgb_band_weights};
 use crate::diffusion::profile::annulus_mean;
@@ -790,6 +795,27 @@ pub struct ColorCriterion {
     pub transmittance_errors: [f64; 3],
     /// The channel-weighted error.
     pub error: f64,
+    /// The channel-weighted error of a spectral render with `k` wavelengths per channel
+    /// ([`crate::colorimetry::rgb_band_strata`]: the band average by `k` equal-weight
+    /// strata) against the exact band average, for each `k` of [`SPECTRAL_PASSES`].
+    pub spectral_errors: [(usize, f64); SPECTRAL_PASSES.len()],
+}
+
+/// The numbers of wavelengths per channel (passes of a spectral render) the colour
+/// criterion measures.
+pub const SPECTRAL_PASSES: [usize; 8] = [2, 3, 4, 6, 8, 12, 16, 32];
+
+impl ColorCriterion {
+    /// The fewest passes of a spectral render whose band quadrature stays within
+    /// `tolerance`, with that error; the most measured if none does.
+    pub fn passes_for(&self, tolerance: f64) -> (usize, f64) {
+        self.spectral_errors
+            .iter()
+            .copied()
+            .find(|&(_, e)| e <= tolerance)
+            .or_else(|| self.spectral_errors.last().copied())
+            .unwrap_or((1, self.error))
+    }
 }
 
 /// The colour criterion of the [module docs](self), from the spectra, the channels the
@@ -889,10 +915,42 @@ pub fn color_criterion(
             0.0
         };
     }
+    // A spectral render with k passes: the band averages by k strata.
+    let mut spectral_errors = SPECTRAL_PASSES.map(|k| (k, 0.0));
+    for (slot, k) in spectral_errors.iter_mut().zip(SPECTRAL_PASSES) {
+        let strata = crate::colorimetry::rgb_band_strata(k);
+        let mut e_k = [0.0; 3];
+        for c in 0..3 {
+            let (mut r_k, mut t_k) = (0.0, 0.0);
+            for lambda in &strata {
+                let sa = interpolate(l, &spectra.sigma_a, lambda[c]);
+                let ss = interpolate(l, &spectra.sigma_s, lambda[c]);
+                let g = interpolate(l, &spectra.g, lambda[c]);
+                r_k += reflectance(sa, ss, g)? / k as f64;
+                t_k += transmittance(sa + ss) / k as f64;
+            }
+            let rel = |approx: f64, exact: f64| {
+                if exact > 0.0 {
+                    (approx - exact).abs() / exact
+                } else {
+                    0.0
+                }
+            };
+            let (wr, wt) = (light[c].reflectance, light[c].transmittance_unscattered);
+            e_k[c] = if wr + wt > 0.0 {
+                (wr * rel(r_k, sum_r[c] / sum_w[c]) + wt * rel(t_k, sum_t[c] / sum_w[c]))
+                    / (wr + wt)
+            } else {
+                0.0
+            };
+        }
+        slot.1 = weighted_rms(e_k, light.map(|l| l.total()));
+    }
     Ok(ColorCriterion {
         reflectance_errors,
         transmittance_errors,
         error: weighted_rms(e, light.map(|l| l.total())),
+        spectral_errors,
     })
 }
 
@@ -1508,6 +1566,21 @@ mod tests {
         let cc = b.color_criterion.unwrap();
         assert!(cc.transmittance_errors.iter().any(|&e| e > 0.1), "{cc:?}");
         assert_eq!(b.color, ColorChoice::Spectral, "{}", b.reason);
+        // The strata of a spectral render converge on the band average: far below the
+        // RGB error with many passes, and the fewest passes that meet a tolerance do.
+        let errors = cc.spectral_errors;
+        assert!(errors[0].1 < cc.error, "{cc:?}");
+        let (_, e_most) = errors[errors.len() - 1];
+        assert!(e_most < 0.01 * cc.error, "{cc:?}");
+        let (k, e) = cc.passes_for(1e-3);
+        assert!(k > SPECTRAL_PASSES[0] && e <= 1e-3, "{cc:?}");
+        assert!(
+            errors.iter().take_while(|p| p.0 < k).all(|p| p.1 > 1e-3),
+            "{cc:?}"
+        );
+        // The flat spectrum needs no second wavelength.
+        let flat = a.color_criterion.unwrap();
+        assert_eq!(flat.passes_for(1e-9).0, SPECTRAL_PASSES[0]);
     }
 
     #[test]

@@ -218,6 +218,47 @@ pub fn spectrum_to_rgb_bands(wavelengths_nm: &[f64], values: &[f64]) -> [f64; 3]
     out
 }
 
+/// `k` wavelengths per RGB band that split it into strata of equal weight: pass `s`
+/// (0-based) gets, for each channel, the wavelength at which the band's cumulative
+/// weight `w_c` reaches `(s + 1/2) / k` (linear in the cumulative weight between the
+/// CIE grid's 1 nm nodes). The mean of a quantity over the `k` passes is the midpoint
+/// rule for its band average `int f w_c / int w_c` in the cumulative weight, exact for
+/// a constant and accurate to `O(1/k^2)` for a smooth `f`: what a renderer that
+/// carries one wavelength per channel averages over passes to render spectrally.
+///
+/// Panics if `k` is 0.
+pub fn rgb_band_strata(k: usize) -> Vec<[f64; 3]> {
+    assert!(k > 0, "rgb_band_strata: k must be at least 1");
+    let t = cie();
+    let w = rgb_band_weights();
+    let l = &t.wavelengths_nm;
+    // Cumulative weight at each node (trapezoid between nodes).
+    let cumulative: [Vec<f64>; 3] = std::array::from_fn(|c| {
+        let mut acc = vec![0.0; l.len()];
+        for i in 1..l.len() {
+            acc[i] = acc[i - 1] + 0.5 * (w[c][i - 1] + w[c][i]) * (l[i] - l[i - 1]);
+        }
+        acc
+    });
+    (0..k)
+        .map(|s| {
+            let q = (s as f64 + 0.5) / k as f64;
+            std::array::from_fn(|c| {
+                let acc = &cumulative[c];
+                let target = q * acc[acc.len() - 1];
+                let j = acc.partition_point(|&a| a < target).clamp(1, acc.len() - 1);
+                let (a0, a1) = (acc[j - 1], acc[j]);
+                let f = if a1 > a0 {
+                    (target - a0) / (a1 - a0)
+                } else {
+                    0.5
+                };
+                l[j - 1] + f * (l[j] - l[j - 1])
+            })
+        })
+        .collect()
+}
+
 /// The weighted-mean wavelength of each RGB band, nm (for labels and for renderers that
 /// want one wavelength per channel).
 pub fn rgb_band_centres_nm() -> [f64; 3] {
@@ -228,6 +269,41 @@ pub fn rgb_band_centres_nm() -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn band_strata_average_to_the_band_average() {
+        // One stratum is the band's median; many strata reproduce the weighted mean
+        // of smooth spectra (the midpoint rule in the cumulative weight).
+        let t = cie();
+        let centres = rgb_band_centres_nm();
+        let strata = rgb_band_strata(64);
+        for c in 0..3 {
+            let mean: f64 = strata.iter().map(|s| s[c]).sum::<f64>() / 64.0;
+            assert!(
+                (mean - centres[c]).abs() < 0.5,
+                "band {c}: {mean} against {}",
+                centres[c]
+            );
+            let steep: Vec<f64> = t
+                .wavelengths_nm
+                .iter()
+                .map(|l| (l / 40.0).exp() * 1e-6)
+                .collect();
+            let band = spectrum_to_rgb_bands(&t.wavelengths_nm, &steep)[c];
+            let strat: f64 = strata
+                .iter()
+                .map(|s| (s[c] / 40.0).exp() * 1e-6)
+                .sum::<f64>()
+                / 64.0;
+            assert!(
+                (strat / band - 1.0).abs() < 1e-3,
+                "band {c}: {strat} against {band}"
+            );
+            // Ascending within a band, inside the visible range.
+            assert!(strata.windows(2).all(|p| p[0][c] < p[1][c]));
+            assert!(strata[0][c] > 360.0 && strata[63][c] < 830.0);
+        }
+    }
 
     #[test]
     fn srgb_matrix_matches_the_standard() {

@@ -46,6 +46,9 @@ pub struct RenderInfo {
     pub scene: String,
     /// What `render --auto` chose, if it ran (`microscatterAuto` in the EXR header).
     pub auto: Option<String>,
+    /// How colour was transported: `rgb`, or the spectral passes of the media
+    /// (`microscatterColor` in the EXR header; empty means not recorded).
+    pub color: String,
 }
 
 pub use microscatter::colorimetry::srgb_encode;
@@ -121,6 +124,26 @@ impl Film {
         self.non_finite += tile.non_finite;
     }
 
+    /// Add the samples of `other` (a film over the same bounds) to this film's, pixel
+    /// by pixel: the two renders become one (the passes of a spectral render).
+    ///
+    /// # Panics
+    /// If the bounds differ.
+    pub fn accumulate(&mut self, other: &Film) {
+        assert_eq!(
+            self.bounds, other.bounds,
+            "accumulate: films of different bounds"
+        );
+        for k in 0..self.sum.len() {
+            for c in 0..3 {
+                self.sum[k][c] += other.sum[k][c];
+                self.sum_sq[k][c] += other.sum_sq[k][c];
+            }
+            self.count[k] += other.count[k];
+        }
+        self.non_finite += other.non_finite;
+    }
+
     /// The mean radiance of pixel `(x, y)` (0 without samples).
     pub fn mean(&self, x: u32, y: u32) -> [f64; 3] {
         let k = self.index(x, y);
@@ -194,6 +217,12 @@ impl Film {
             other.insert(
                 Text::from("microscatterAuto"),
                 AttributeValue::Text(Text::from(auto.as_str())),
+            );
+        }
+        if !info.color.is_empty() {
+            other.insert(
+                Text::from("microscatterColor"),
+                AttributeValue::Text(Text::from(info.color.as_str())),
             );
         }
         let mean = self.pixels();
@@ -402,6 +431,7 @@ mod tests {
             sampler: "independent".into(),
             scene: "test".into(),
             auto: Some("auto, tolerance 5.0 %: volpath".into()),
+            color: "rgb".into(),
         };
         f.write_exr(&path, &info, true).unwrap();
         let back = read_exr_rgb(&path).unwrap();
@@ -421,6 +451,13 @@ mod tests {
             Some(&AttributeValue::Text(Text::from(
                 "auto, tolerance 5.0 %: volpath"
             )))
+        );
+        assert_eq!(
+            header
+                .own_attributes
+                .other
+                .get(&Text::from("microscatterColor")),
+            Some(&AttributeValue::Text(Text::from("rgb")))
         );
         assert_eq!(meta.headers.len(), 2, "mean and standard-error layers");
         let layers = read_exr_layers(&path).unwrap();

@@ -145,6 +145,63 @@ impl Uniform for PixelSampler {
 /// An integrator's estimator of the radiance along a camera ray.
 type Estimator = fn(&Scene, &PathSettings, Ray, &mut PixelSampler, &mut PathStats) -> Spectrum;
 
+/// Render `desc` with its `table` media transported spectrally: `passes` renders, pass
+/// `s` with every table medium's coefficients and phase function at one wavelength per
+/// channel, the `s`-th of `passes` equal-weight strata of the channel's band
+/// ([`microscatter::colorimetry::rgb_band_strata`]), each with `ceil(spp / passes)`
+/// samples per pixel and its own seed, their samples pooled into one film. Each channel
+/// is then the band average of the light transported at each wavelength, where an RGB
+/// render transports the band-averaged coefficients (the difference the advisor's
+/// colour criterion estimates, `microscatter::advisor`). Surfaces, lights and media
+/// given in RGB are the same at every wavelength of their channel. The film records
+/// `passes x ceil(spp / passes)` samples per pixel.
+pub fn render_spectral_media(
+    desc: &crate::scene::SceneDescription,
+    base_dir: &std::path::Path,
+    settings: &RenderSettings,
+    passes: u32,
+) -> Result<RenderOutput, RenderError> {
+    if passes == 0 {
+        return Err(RenderError("spectral passes: 0 must be at least 1".into()));
+    }
+    if settings.time_budget.is_some() {
+        return Err(RenderError(
+            "a time budget cannot be split over the passes of a spectral render; give spp".into(),
+        ));
+    }
+    let spp = settings.spp.div_ceil(passes).max(1);
+    let mut total: Option<RenderOutput> = None;
+    for (s, wavelengths) in microscatter::colorimetry::rgb_band_strata(passes as usize)
+        .into_iter()
+        .enumerate()
+    {
+        let scene = Scene::build_at(desc, base_dir, Some(wavelengths))
+            .map_err(|e| RenderError(e.to_string()))?;
+        let pass = render(
+            &scene,
+            &RenderSettings {
+                spp,
+                // Passes far apart in seed space (PCG32 streams and Sobol' scrambles
+                // are derived from the seed).
+                seed: settings
+                    .seed
+                    .wrapping_add((s as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)),
+                ..settings.clone()
+            },
+        )?;
+        match &mut total {
+            None => total = Some(pass),
+            Some(t) => {
+                t.film.accumulate(&pass.film);
+                t.spp += pass.spp;
+                t.seconds += pass.seconds;
+                t.stats += pass.stats;
+            }
+        }
+    }
+    Ok(total.expect("at least one pass"))
+}
+
 /// Render `scene` on the current rayon thread pool.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput, RenderError> {
     let (estimator, path_settings): (Estimator, &PathSettings) = match &scene.integrator {

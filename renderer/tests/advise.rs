@@ -12,7 +12,9 @@ use microscatter_render::scene::thickness::{mesh_thickness, sphere_thickness};
 use microscatter_render::scene::{parse_json, Scene};
 use serde_json::Value;
 
-const MEDIUM_KEYS: [&str; 11] = [
+mod common;
+
+const MEDIUM_KEYS: [&str; 12] = [
     "albedo_reduced",
     "color",
     "diffusion_models",
@@ -21,6 +23,7 @@ const MEDIUM_KEYS: [&str; 11] = [
     "model",
     "phase",
     "reason",
+    "spectral_errors",
     "table",
     "thickness_mfp",
     "transport",
@@ -541,6 +544,64 @@ fn render_auto(scene: &Path, tolerance: &str, out: &Path) -> Output {
         .arg(out)
         .output()
         .unwrap()
+}
+
+/// Spectral advice is followed: a sphere of a table medium whose absorption swings by
+/// a factor of 4 within every RGB band (`common::absorbing_table`) behind a null
+/// boundary (so volumetric, with no transport error) changes its light by several per
+/// cent in RGB, more than the tolerance of 2 %, so the advisor asks for spectral
+/// colour; `render --auto` renders the medium spectrally with the passes it names
+/// (recorded in `microscatterColor`), and without `--auto` the header says `rgb`.
+#[test]
+fn render_auto_renders_spectral_media_when_advised() {
+    let (table, _, _) =
+        common::absorbing_table("advise", |l| 0.25 + 0.375 * (1.0 + (l / 25.0).sin()));
+    let scene = temp_file(
+        "spectral.json",
+        &format!(
+            r#"{{
+  "version": 1,
+  "camera": {{"type": "perspective", "eye": [0, 0, -10], "look_at": [0, 0, 0], "fov_deg": 20}},
+  "integrator": {{"type": "volpath", "max_depth": -1}},
+  "materials": {{"none": {{"type": "null"}}}},
+  "media": {{"absorber": {{"type": "table", "path": {path:?}, "scene_unit_mm": 1, "phase": "hg"}}}},
+  "shapes": [{{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "none", "interior": "absorber"}}],
+  "lights": [{{"type": "constant", "radiance": 1}}]
+}}"#,
+            path = table.display().to_string()
+        ),
+    );
+    let out = std::env::temp_dir().join(format!(
+        "microscatter-auto-spectral-{}.exr",
+        std::process::id()
+    ));
+    let run = render_auto(&scene, "0.02", &out);
+    assert!(run.status.success(), "{}", failure(&run));
+    let auto = exr_text(&out, "microscatterAuto").unwrap();
+    let color = exr_text(&out, "microscatterColor").unwrap();
+    let passes: String = auto
+        .split("spectral (")
+        .nth(1)
+        .map(|s| s.chars().take_while(|c| c.is_ascii_digit()).collect())
+        .unwrap_or_else(|| panic!("the absorber is not spectral: {auto}"));
+    assert!(
+        color.starts_with(&format!("spectral media: {passes} wavelengths per channel")),
+        "{color} / {auto}"
+    );
+    let plain = Command::new(env!("CARGO_BIN_EXE_microscatter"))
+        .arg("render")
+        .arg(&scene)
+        .args([
+            "--spp", "1", "--width", "8", "--height", "5", "--quiet", "--force", "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(plain.status.success(), "{}", failure(&plain));
+    assert_eq!(exr_text(&out, "microscatterColor").unwrap(), "rgb");
+    for f in [&out, &scene, &table] {
+        let _ = std::fs::remove_file(f);
+    }
 }
 
 /// `render --auto` applies the advice and records it: the dense spheres render with a

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::MediumConfig;
 use super::{Medium, MediumError, SpectralSample};
-use crate::colorimetry::{rgb_band_centres_nm, spectrum_to_rgb_bands};
+use crate::colorimetry::{interpolate, rgb_band_centres_nm, spectrum_to_rgb_bands};
 use crate::phase::{HgError, TabulatedPhase};
 
 /// Version of the table layout.
@@ -367,6 +367,74 @@ impl MediumTable {
         let make = |c: usize| {
             TabulatedPhase::new(&self.phase.theta_deg, &bands[c])
                 .map_err(|e| format!("phase function of RGB band {c}: {e}"))
+        };
+        Ok([make(0)?, make(1)?, make(2)?])
+    }
+
+    /// Scattering and absorption coefficients (per mm) and `g` with one wavelength per
+    /// channel, `wavelengths_nm[c]` for channel `c` (linear interpolation in the
+    /// table's wavelengths, held constant beyond its ends): the coefficients of one
+    /// pass of a spectral render ([`crate::colorimetry::rgb_band_strata`]).
+    pub fn channels_at(&self, wavelengths_nm: [f64; 3]) -> ([f64; 3], [f64; 3], [f64; 3]) {
+        let w = &self.wavelengths_nm;
+        let at = |values: &[f64]| wavelengths_nm.map(|l| interpolate(w, values, l));
+        (
+            at(&self.sigma_s_per_mm),
+            at(&self.sigma_a_per_mm),
+            at(&self.g),
+        )
+    }
+
+    /// The phase functions with one wavelength per channel: the table's rows at the two
+    /// wavelengths around `wavelengths_nm[c]`, mixed with the weights of linear
+    /// interpolation times their scattering coefficients (what scatters at the
+    /// interpolated `sigma_s`), as [`MediumTable::rgb_phase_functions`] mixes a band.
+    pub fn phase_functions_at(
+        &self,
+        wavelengths_nm: [f64; 3],
+    ) -> Result<[TabulatedPhase; 3], String> {
+        let w = &self.wavelengths_nm;
+        let rows = &self.phase.p_per_sr;
+        if rows.len() != w.len() || w.is_empty() {
+            return Err(format!(
+                "phase table has {} rows for {} wavelengths",
+                rows.len(),
+                w.len()
+            ));
+        }
+        let nodes = self.phase.theta_deg.len();
+        let make = |c: usize| {
+            let l = wavelengths_nm[c];
+            // Rows i and j with weights (1 - t, t), as `interpolate` picks them.
+            let (i, j, t) = if w.len() == 1 || l <= w[0] {
+                (0, 0, 0.0)
+            } else if l >= w[w.len() - 1] {
+                (w.len() - 1, w.len() - 1, 0.0)
+            } else {
+                let j = w.partition_point(|&x| x <= l);
+                (j - 1, j, (l - w[j - 1]) / (w[j] - w[j - 1]))
+            };
+            let (a, b) = (
+                (1.0 - t) * self.sigma_s_per_mm[i],
+                t * self.sigma_s_per_mm[j],
+            );
+            let mut values = Vec::with_capacity(nodes);
+            for k in 0..nodes {
+                let (pi, pj) = (rows[i].get(k), rows[j].get(k));
+                let (Some(&pi), Some(&pj)) = (pi, pj) else {
+                    return Err(format!(
+                        "phase rows at {} and {} nm have fewer than {nodes} values",
+                        w[i], w[j]
+                    ));
+                };
+                values.push(if a + b > 0.0 {
+                    (a * pi + b * pj) / (a + b)
+                } else {
+                    (1.0 - t) * pi + t * pj
+                });
+            }
+            TabulatedPhase::new(&self.phase.theta_deg, &values)
+                .map_err(|e| format!("phase function at {l:.1} nm: {e}"))
         };
         Ok([make(0)?, make(1)?, make(2)?])
     }

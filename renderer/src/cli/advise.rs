@@ -225,8 +225,11 @@ pub struct AutoChoice {
     /// One line for the terminal and the image header: the integrator chosen, each
     /// medium's transport, phase and estimated error, and why.
     pub summary: String,
-    /// Advice the renderer cannot follow (it renders RGB), to print as warnings.
+    /// Advice the renderer cannot follow, to print as warnings.
     pub warnings: Vec<String>,
+    /// Wavelengths per channel of a spectral render of the table media, if any medium
+    /// needs one (the most any medium needs).
+    pub spectral_passes: Option<u32>,
 }
 
 /// Advise on the scene `desc` describes (with the command line's overrides already in
@@ -318,6 +321,7 @@ pub fn auto_apply(
 
     // Per medium: phase, colour, the error of what is applied.
     let mut worst: f64 = 0.0;
+    let mut spectral_passes: u32 = 0;
     for (name, a) in &media {
         let mut e = match (model, a.transport_criterion.models.is_empty()) {
             (Some(kind), false) => a.transport_criterion.model(kind).map_or(0.0, |m| m.error),
@@ -335,13 +339,26 @@ pub fn auto_apply(
         } else {
             phase = "as given";
         }
+        let mut color = String::new();
         if a.color == ColorChoice::Spectral {
-            let c = a.color_advice.cheap_error.unwrap_or(0.0);
-            e += c;
-            warnings.push(format!(
-                "media.{name}: the advisor asks for spectral transport (RGB bands change its light by {}), but the renderer renders RGB",
-                pct(c)
-            ));
+            match &a.color_criterion {
+                Some(cc) => {
+                    // The band quadrature may spend what transport and phase leave
+                    // of the tolerance (the most passes measured if nothing is left).
+                    let (k, e_k) = cc.passes_for((tolerance - e).max(0.0));
+                    e += e_k;
+                    spectral_passes = spectral_passes.max(k as u32);
+                    color = format!(", spectral ({k} wavelengths per channel)");
+                }
+                None => {
+                    let c = a.color_advice.cheap_error.unwrap_or(0.0);
+                    e += c;
+                    warnings.push(format!(
+                        "media.{name}: the advisor asks for spectral transport (RGB bands change its light by {}), but has no spectrum to render it with",
+                        pct(c)
+                    ));
+                }
+            }
         }
         worst = worst.max(e);
         let transport = match model {
@@ -349,7 +366,7 @@ pub fn auto_apply(
             None => "volumetric".to_string(),
         };
         parts.push(format!(
-            "media.{name}: {transport}, phase {phase}, {}",
+            "media.{name}: {transport}, phase {phase}{color}, {}",
             pct(e)
         ));
     }
@@ -380,7 +397,11 @@ pub fn auto_apply(
         },
         pct(worst)
     );
-    Ok(AutoChoice { summary, warnings })
+    Ok(AutoChoice {
+        summary,
+        warnings,
+        spectral_passes: (spectral_passes > 1).then_some(spectral_passes),
+    })
 }
 
 /// The scene-file integrator `type` that renders with `model`.
@@ -788,6 +809,13 @@ fn row_json(row: &Row) -> Value {
                 "model": model,
                 "phase": advice.phase.name(),
                 "color": advice.color.name(),
+                // The error of a spectral render (render --spectral-media K) per K.
+                "spectral_errors": advice.color_criterion.as_ref().map(|cc| {
+                    cc.spectral_errors
+                        .iter()
+                        .map(|&(k, e)| json!({"passes": k, "error": e}))
+                        .collect::<Vec<_>>()
+                }),
                 "reason": medium_reason(advice, context, notes, table.as_ref()),
                 "estimated_error": advice.estimated_error,
                 "table": table.as_ref().map(|n| json!({

@@ -11,7 +11,7 @@ use std::time::Duration;
 
 use clap::{Args, ValueEnum};
 use microscatter_render::film::RenderInfo;
-use microscatter_render::render::{render, RenderOutput, RenderSettings};
+use microscatter_render::render::{render, render_spectral_media, RenderOutput, RenderSettings};
 use microscatter_render::scene::{
     load_description, CameraDescription, IntegratorDescription, LightSampling, SamplerKind, Scene,
 };
@@ -109,6 +109,13 @@ pub struct RenderArgs {
     /// Print a JSON summary (spp, seconds, paths and rays per second) on standard output.
     #[arg(long)]
     pub json: bool,
+    /// Transport the scene's `table` media spectrally: K passes, each with every table
+    /// medium at one wavelength per channel (K equal-weight strata of the channel's
+    /// band), pooled; surfaces and lights stay RGB. Costs K scene builds; the samples
+    /// per pixel are split over the passes. Default: RGB (band-averaged coefficients),
+    /// or what --auto chooses.
+    #[arg(long, value_name = "K")]
+    pub spectral_media: Option<u32>,
     /// Apply `microscatter advise`: the cheapest integrator, phase functions and energy
     /// compensation that keep every medium and material within --tolerance; what was
     /// chosen is printed and recorded in the EXR header (`microscatterAuto`).
@@ -242,6 +249,10 @@ pub fn run(args: RenderArgs) -> CliResult {
         }
         (None, None) => {}
     }
+    let mut spectral = args.spectral_media;
+    if spectral == Some(0) {
+        return Err("--spectral-media: 0 must be at least 1".into());
+    }
     let auto = if args.auto {
         let choice = super::advise::auto_apply(
             &args.scene,
@@ -256,6 +267,9 @@ pub fn run(args: RenderArgs) -> CliResult {
         }
         if !args.json {
             eprintln!("{}", choice.summary);
+        }
+        if spectral.is_none() {
+            spectral = choice.spectral_passes;
         }
         Some(choice.summary)
     } else {
@@ -273,6 +287,12 @@ pub fn run(args: RenderArgs) -> CliResult {
         Some(t) => return Err(format!("--time: {t} must be a positive number of seconds")),
         None => None,
     };
+    if spectral.is_some() && time_budget.is_some() {
+        return Err(
+            "--time with a spectral render: the budget cannot be split over its passes; give --spp"
+                .into(),
+        );
+    }
 
     let scene =
         Scene::build(&desc, &loaded.base_dir).map_err(|e| e.in_file(&args.scene).to_string())?;
@@ -290,14 +310,18 @@ pub fn run(args: RenderArgs) -> CliResult {
         time_budget,
         progress: !args.quiet && !args.json,
     };
+    let run = || match spectral {
+        Some(k) if k > 1 => render_spectral_media(&desc, &loaded.base_dir, &settings, k),
+        _ => render(&scene, &settings),
+    };
     let output = match args.threads {
         Some(0) => return Err("--threads: 0 must be at least 1".into()),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
             .map_err(|e| format!("--threads {n}: {e}"))?
-            .install(|| render(&scene, &settings)),
-        None => render(&scene, &settings),
+            .install(run),
+        None => run(),
     }
     .map_err(|e| e.to_string())?;
     if output.film.non_finite_samples() > 0 {
@@ -320,6 +344,12 @@ pub fn run(args: RenderArgs) -> CliResult {
         sampler: desc.sampler.kind.name().to_string(),
         scene: args.scene.display().to_string(),
         auto: auto.clone(),
+        color: match spectral {
+            Some(k) if k > 1 => format!(
+                "spectral media: {k} wavelengths per channel (equal-weight strata of each RGB band); surfaces and lights RGB"
+            ),
+            _ => "rgb".to_string(),
+        },
     };
     if let Some(out) = &args.out {
         write_atomically(out, |tmp| output.film.write_exr(tmp, &info, args.stderr))?;

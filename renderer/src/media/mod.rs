@@ -131,6 +131,20 @@ impl Medium {
         desc: &MediumDescription,
         base_dir: &Path,
     ) -> Result<Medium, SceneError> {
+        Medium::from_description_at(name, desc, base_dir, None)
+    }
+
+    /// [`Medium::from_description`], with a `table` medium's coefficients and phase
+    /// function taken at one wavelength per channel (`wavelengths_nm[c]` for channel
+    /// `c`) instead of band-averaged: one pass of a spectral render
+    /// ([`crate::render::render_spectral_media`]). Media given in RGB are the same at
+    /// every wavelength of their channel.
+    pub fn from_description_at(
+        name: &str,
+        desc: &MediumDescription,
+        base_dir: &Path,
+        wavelengths_nm: Option<[f64; 3]>,
+    ) -> Result<Medium, SceneError> {
         let field = |f: &str| format!("media.{name}: {f}");
         match desc {
             MediumDescription::Homogeneous {
@@ -176,10 +190,18 @@ impl Medium {
                     .in_file(&file));
                 }
                 let k = scene_unit_mm * scale;
-                let sigma_s = Spectrum(table.rgb.sigma_s_per_mm) * k;
-                let sigma_a = Spectrum(table.rgb.sigma_a_per_mm) * k;
+                let (sigma_s, sigma_a, g) = match wavelengths_nm {
+                    None => (
+                        table.rgb.sigma_s_per_mm,
+                        table.rgb.sigma_a_per_mm,
+                        table.rgb.g,
+                    ),
+                    Some(l) => table.channels_at(l),
+                };
+                let sigma_s = Spectrum(sigma_s) * k;
+                let sigma_a = Spectrum(sigma_a) * k;
                 let phase = match phase {
-                    TablePhase::Hg => MediumPhase::hg(table.rgb.g)
+                    TablePhase::Hg => MediumPhase::hg(g)
                         .map_err(|e| SceneError::new(format!("{}: {e}", field("phase"))))?,
                     TablePhase::Tabulated if !table.phase_grid_resolved() => {
                         return Err(SceneError::new(format!(
@@ -193,7 +215,11 @@ impl Medium {
                         .in_file(&file));
                     }
                     TablePhase::Tabulated => {
-                        MediumPhase::tabulated(table.rgb_phase_functions().map_err(|e| {
+                        let lobes = match wavelengths_nm {
+                            None => table.rgb_phase_functions(),
+                            Some(l) => table.phase_functions_at(l),
+                        };
+                        MediumPhase::tabulated(lobes.map_err(|e| {
                             SceneError::new(format!("{}: {e}", field("path"))).in_file(&file)
                         })?)
                     }

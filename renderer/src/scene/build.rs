@@ -95,6 +95,16 @@ enum Built {
 impl Scene {
     /// Check and build `desc`; relative paths resolve against `base_dir`.
     pub fn build(desc: &SceneDescription, base_dir: &Path) -> Result<Scene, SceneError> {
+        Scene::build_at(desc, base_dir, None)
+    }
+
+    /// [`Scene::build`], with every `table` medium at one wavelength per channel
+    /// ([`Medium::from_description_at`]): one pass of a spectral render.
+    pub fn build_at(
+        desc: &SceneDescription,
+        base_dir: &Path,
+        wavelengths_nm: Option<[f64; 3]>,
+    ) -> Result<Scene, SceneError> {
         if desc.version != SCENE_VERSION {
             return Err(SceneError::new(format!(
                 "version: {} is not supported (this build reads version {SCENE_VERSION})",
@@ -121,7 +131,7 @@ impl Scene {
         let media: Vec<Medium> = desc
             .media
             .iter()
-            .map(|(name, m)| Medium::from_description(name, m, base_dir))
+            .map(|(name, m)| Medium::from_description_at(name, m, base_dir, wavelengths_nm))
             .collect::<Result<_, _>>()?;
         let medium = |field: &str, name: &Option<String>| -> Result<Option<u32>, SceneError> {
             match name {

@@ -82,3 +82,48 @@ pub fn block_z_rms(a: &Film, b: &Film) -> (f64, usize) {
     }
     ((sum / n as f64).sqrt(), n)
 }
+
+/// A medium table (the committed fog table's layout and 5 nm grid) of a purely
+/// absorbing medium with `sigma_a(lambda)` per mm at its wavelengths, written to a
+/// scratch file named after `tag`; with the grid and the coefficients (the renderer
+/// interpolates them linearly, holding the ends). Its RGB coefficients are the band
+/// averages, as `microscatter medium` writes them.
+pub fn absorbing_table(
+    tag: &str,
+    sigma_a: impl Fn(f64) -> f64,
+) -> (std::path::PathBuf, Vec<f64>, Vec<f64>) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let text = std::fs::read_to_string(root.join("tables/fog.json")).unwrap();
+    let mut t: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let l: Vec<f64> = t["wavelengths_nm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let sigma_a: Vec<f64> = l.iter().map(|&x| sigma_a(x)).collect();
+    let zeros = vec![0.0; l.len()];
+    for (key, values) in [
+        ("sigma_s_per_mm", &zeros),
+        ("sigma_a_per_mm", &sigma_a),
+        ("sigma_t_per_mm", &sigma_a),
+        ("g", &zeros),
+        ("sigma_s_reduced_per_mm", &zeros),
+        ("albedo", &zeros),
+    ] {
+        t[key] = serde_json::json!(values);
+    }
+    let band = microscatter::colorimetry::spectrum_to_rgb_bands(&l, &sigma_a);
+    t["rgb"]["sigma_s_per_mm"] = serde_json::json!([0.0, 0.0, 0.0]);
+    t["rgb"]["sigma_a_per_mm"] = serde_json::json!(band);
+    t["rgb"]["sigma_t_per_mm"] = serde_json::json!(band);
+    t["rgb"]["g"] = serde_json::json!([0.0, 0.0, 0.0]);
+    t["rgb"]["sigma_s_reduced_per_mm"] = serde_json::json!([0.0, 0.0, 0.0]);
+    t["rgb"]["albedo"] = serde_json::json!([0.0, 0.0, 0.0]);
+    let path = std::env::temp_dir().join(format!(
+        "microscatter-{tag}-{}-absorber.json",
+        std::process::id()
+    ));
+    std::fs::write(&path, serde_json::to_string(&t).unwrap()).unwrap();
+    (path, l, sigma_a)
+}
