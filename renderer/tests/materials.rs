@@ -162,22 +162,23 @@ fn merl_lambertian() -> &'static Material {
     })
 }
 
-/// MERL table of a GGX (alpha 0.3) gold conductor, the library's scalar BSDF per channel.
+/// MERL table of a GGX gold conductor of roughness `alpha`, the library's scalar BSDF
+/// per channel.
+fn merl_ggx_gold(tag: &str, alpha: f64) -> Material {
+    let lobes = gold_etas().map(|eta| {
+        bsdf::RoughConductor::new(
+            ndf(DistributionName::Ggx, alpha),
+            Masking::HeightCorrelated,
+            Fresnel::conductor(eta).unwrap(),
+        )
+    });
+    merl_material(tag, &MerlBrdf::from_fn(|wi, wo| lobes.map(|l| l.f(wo, wi))))
+}
+
+/// MERL table of a GGX (alpha 0.3) gold conductor (generated once per process).
 fn merl_gold() -> &'static Material {
     static M: OnceLock<Material> = OnceLock::new();
-    M.get_or_init(|| {
-        let lobes = gold_etas().map(|eta| {
-            bsdf::RoughConductor::new(
-                ndf(DistributionName::Ggx, 0.3),
-                Masking::HeightCorrelated,
-                Fresnel::conductor(eta).unwrap(),
-            )
-        });
-        merl_material(
-            "gold",
-            &MerlBrdf::from_fn(|wi, wo| lobes.map(|l| l.f(wo, wi))),
-        )
-    })
+    M.get_or_init(|| merl_ggx_gold("gold", 0.3))
 }
 
 /// A material with a density, and the incident directions it is tested at.
@@ -1228,19 +1229,7 @@ fn merl_eval_is_the_table() {
 /// process).
 fn merl_sharp_gold() -> &'static Material {
     static M: OnceLock<Material> = OnceLock::new();
-    M.get_or_init(|| {
-        let lobes = gold_etas().map(|eta| {
-            bsdf::RoughConductor::new(
-                ndf(DistributionName::Ggx, 0.08),
-                Masking::HeightCorrelated,
-                Fresnel::conductor(eta).unwrap(),
-            )
-        });
-        merl_material(
-            "sharp_gold",
-            &MerlBrdf::from_fn(|wi, wo| lobes.map(|l| l.f(wo, wi))),
-        )
-    })
+    M.get_or_init(|| merl_ggx_gold("sharp_gold", 0.08))
 }
 
 /// Mean and variance per sample of the green-channel albedo estimate `f cos / pdf`

@@ -320,15 +320,10 @@ impl MediumTable {
             .map_err(|e| format!("phase function at {} nm: {e}", self.wavelengths_nm[i]))
     }
 
-    /// The phase function of each RGB band (red, green, blue), for RGB renderers: at
-    /// every angle node the band average of `sigma_s(lambda) p(lambda, theta)` divided
-    /// by the band average of `sigma_s` (the same band weights as [`RgbCoefficients`]).
-    /// This is the angular distribution of the light the band scatters, so its mean
-    /// cosine is `rgb.g` up to the interpolation of the table, and it is normalised
-    /// because every `p(lambda, .)` is.
-    pub fn rgb_phase_functions(&self) -> Result<[TabulatedPhase; 3], String> {
-        let w = &self.wavelengths_nm;
-        let rows = &self.phase.p_per_sr;
+    /// The wavelengths and the phase table's rows, one per wavelength (an error if they
+    /// do not match).
+    fn phase_rows(&self) -> Result<(&[f64], &[Vec<f64>]), String> {
+        let (w, rows) = (&self.wavelengths_nm, &self.phase.p_per_sr);
         if rows.len() != w.len() || w.is_empty() {
             return Err(format!(
                 "phase table has {} rows for {} wavelengths",
@@ -336,6 +331,17 @@ impl MediumTable {
                 w.len()
             ));
         }
+        Ok((w, rows))
+    }
+
+    /// The phase function of each RGB band (red, green, blue), for RGB renderers: at
+    /// every angle node the band average of `sigma_s(lambda) p(lambda, theta)` divided
+    /// by the band average of `sigma_s` (the same band weights as [`RgbCoefficients`]).
+    /// This is the angular distribution of the light the band scatters, so its mean
+    /// cosine is `rgb.g` up to the interpolation of the table, and it is normalised
+    /// because every `p(lambda, .)` is.
+    pub fn rgb_phase_functions(&self) -> Result<[TabulatedPhase; 3], String> {
+        let (w, rows) = self.phase_rows()?;
         let sigma_s = spectrum_to_rgb_bands(w, &self.sigma_s_per_mm);
         let nodes = self.phase.theta_deg.len();
         let mut bands = [
@@ -393,15 +399,7 @@ impl MediumTable {
         &self,
         wavelengths_nm: [f64; 3],
     ) -> Result<[TabulatedPhase; 3], String> {
-        let w = &self.wavelengths_nm;
-        let rows = &self.phase.p_per_sr;
-        if rows.len() != w.len() || w.is_empty() {
-            return Err(format!(
-                "phase table has {} rows for {} wavelengths",
-                rows.len(),
-                w.len()
-            ));
-        }
+        let (w, rows) = self.phase_rows()?;
         let nodes = self.phase.theta_deg.len();
         let make = |c: usize| {
             let l = wavelengths_nm[c];
