@@ -981,6 +981,9 @@ pub struct Advice {
     /// The measurements behind it.
     pub transport_criterion: TransportCriterion,
     pub color_criterion: Option<ColorCriterion>,
+    /// With spectral colour: the wavelengths per channel of the spectral render the
+    /// advice assumes (its error is `color_advice.error`).
+    pub spectral_passes: Option<usize>,
 }
 
 fn pct(x: f64) -> String {
@@ -1092,6 +1095,7 @@ pub fn advise_medium(case: &MediumCase, options: &AdvisorOptions) -> Result<Advi
         )?),
         _ => None,
     };
+    let mut spectral_passes = None;
     let (color, color_advice) = match &color_criterion {
         None => (
             ColorChoice::Rgb,
@@ -1115,17 +1119,24 @@ pub fn advise_medium(case: &MediumCase, options: &AdvisorOptions) -> Result<Advi
                 },
             )
         }
-        Some(cc) => (
-            ColorChoice::Spectral,
-            CriterionAdvice {
-                cheap_error: Some(cc.error),
-                error: 0.0,
-                reason: format!(
-                    "spectral: band-averaged coefficients change the reflectance and transmittance by {}, above the remaining tolerance",
-                    pct(cc.error)
-                ),
-            },
-        ),
+        Some(cc) => {
+            // A spectral render with the fewest passes within what is left.
+            let (passes, e) = cc.passes_for(budget.max(0.0));
+            budget -= e;
+            spectral_passes = Some(passes);
+            (
+                ColorChoice::Spectral,
+                CriterionAdvice {
+                    cheap_error: Some(cc.error),
+                    error: e,
+                    reason: format!(
+                        "spectral: band-averaged coefficients change the reflectance and transmittance by {}, above the remaining tolerance; {passes} wavelengths per channel (render --spectral-media {passes}) keep the band average within {}",
+                        pct(cc.error),
+                        pct(e)
+                    ),
+                },
+            )
+        }
     };
 
     // Phase.
@@ -1187,6 +1198,7 @@ pub fn advise_medium(case: &MediumCase, options: &AdvisorOptions) -> Result<Advi
         color_advice,
         transport_criterion: tc,
         color_criterion,
+        spectral_passes,
     })
 }
 

@@ -29,7 +29,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use microscatter::advisor::{
     advise_medium, advise_rough_conductor, coefficient_tolerance, Advice, AdvisorOptions, Channels,
-    ColorChoice, MaterialAdvice, MediumCase, PhaseChoice, Shape, Spectra, Transport,
+    MaterialAdvice, MediumCase, PhaseChoice, Shape, Spectra, Transport,
 };
 use microscatter::diffusion::ModelKind;
 use microscatter::medium::needs::{table_needs, TableNeeds};
@@ -225,8 +225,6 @@ pub struct AutoChoice {
     /// One line for the terminal and the image header: the integrator chosen, each
     /// medium's transport, phase and estimated error, and why.
     pub summary: String,
-    /// Advice the renderer cannot follow, to print as warnings.
-    pub warnings: Vec<String>,
     /// Wavelengths per channel of a spectral render of the table media, if any medium
     /// needs one (the most any medium needs).
     pub spectral_passes: Option<u32>,
@@ -263,7 +261,6 @@ pub fn auto_apply(
             Row::Material { .. } => None,
         })
         .collect();
-    let mut warnings = Vec::new();
     let mut parts = Vec::new();
 
     // The integrator.
@@ -340,25 +337,11 @@ pub fn auto_apply(
             phase = "as given";
         }
         let mut color = String::new();
-        if a.color == ColorChoice::Spectral {
-            match &a.color_criterion {
-                Some(cc) => {
-                    // The band quadrature may spend what transport and phase leave
-                    // of the tolerance (the most passes measured if nothing is left).
-                    let (k, e_k) = cc.passes_for((tolerance - e).max(0.0));
-                    e += e_k;
-                    spectral_passes = spectral_passes.max(k as u32);
-                    color = format!(", spectral ({k} wavelengths per channel)");
-                }
-                None => {
-                    let c = a.color_advice.cheap_error.unwrap_or(0.0);
-                    e += c;
-                    warnings.push(format!(
-                        "media.{name}: the advisor asks for spectral transport (RGB bands change its light by {}), but has no spectrum to render it with",
-                        pct(c)
-                    ));
-                }
-            }
+        if let Some(k) = a.spectral_passes {
+            // The advisor's spectral render: its band quadrature error.
+            e += a.color_advice.error;
+            spectral_passes = spectral_passes.max(k as u32);
+            color = format!(", spectral ({k} wavelengths per channel)");
         }
         worst = worst.max(e);
         let transport = match model {
@@ -399,7 +382,6 @@ pub fn auto_apply(
     );
     Ok(AutoChoice {
         summary,
-        warnings,
         spectral_passes: (spectral_passes > 1).then_some(spectral_passes),
     })
 }

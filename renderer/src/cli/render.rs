@@ -262,9 +262,6 @@ pub fn run(args: RenderArgs) -> CliResult {
             args.walks,
             args.quiet || args.json,
         )?;
-        for w in &choice.warnings {
-            eprintln!("warning: {w}");
-        }
         if !args.json {
             eprintln!("{}", choice.summary);
         }
