@@ -347,6 +347,39 @@ fn add_face(acc: &mut [f64; 8], o: Orders) {
     }
 }
 
+/// Add `other`'s per-bin sums to `bins` (the walks' chunks, merged).
+pub(super) fn merge_bins(bins: &mut [[f64; 6]], other: &[[f64; 6]]) {
+    for (a, b) in bins.iter_mut().zip(other) {
+        for k in 0..6 {
+            a[k] += b[k];
+        }
+    }
+}
+
+/// Add one walk's exits to the per-bin sums of [`radial_bins`]: the exits `(bin,
+/// weights)` (bins may repeat) are grouped by bin and summed, `split` turns a bin's
+/// weights into (total, single, multiple), and each is added with its square.
+pub(super) fn add_walk_bins<const N: usize>(
+    bins: &mut [[f64; 6]],
+    exits: &mut [(usize, [f64; N])],
+    split: impl Fn([f64; N]) -> [f64; 3],
+) {
+    exits.sort_unstable_by_key(|e| e.0);
+    for group in exits.chunk_by(|a, b| a.0 == b.0) {
+        let mut w = [0.0; N];
+        for (_, x) in group {
+            for (a, v) in w.iter_mut().zip(x) {
+                *a += v;
+            }
+        }
+        let acc = &mut bins[group[0].0];
+        for (k, v) in split(w).into_iter().enumerate() {
+            acc[2 * k] += v;
+            acc[2 * k + 1] += v * v;
+        }
+    }
+}
+
 /// The four estimates (total, single, multiple, unscattered) of a face's sums.
 fn face_estimates(acc: &[f64; 8], n: f64) -> [Estimate; 4] {
     [0, 1, 2, 3].map(|k| Estimate::from_sums(acc[2 * k], acc[2 * k + 1], n, 1.0))
@@ -376,11 +409,7 @@ impl Sums {
     }
 
     fn add(&mut self, other: &Sums) {
-        for (a, b) in self.bin.iter_mut().zip(&other.bin) {
-            for k in 0..6 {
-                a[k] += b[k];
-            }
-        }
+        merge_bins(&mut self.bin, &other.bin);
         for k in 0..8 {
             self.reflectance[k] += other.reflectance[k];
             self.transmittance[k] += other.transmittance[k];
@@ -392,27 +421,7 @@ impl Sums {
     /// Add one walk's per-bin weights `(bin, single, multiple, unscattered)` (bins may
     /// repeat) and its exits through the top and bottom faces.
     fn add_walk(&mut self, exits: &mut [(usize, Orders)], top: Orders, bottom: Orders) {
-        exits.sort_unstable_by_key(|e| e.0);
-        let mut i = 0;
-        while i < exits.len() {
-            let (b, [mut s, mut m, mut u]) = exits[i];
-            let mut j = i + 1;
-            while j < exits.len() && exits[j].0 == b {
-                s += exits[j].1[0];
-                m += exits[j].1[1];
-                u += exits[j].1[2];
-                j += 1;
-            }
-            let t = s + m + u;
-            let acc = &mut self.bin[b];
-            acc[0] += t;
-            acc[1] += t * t;
-            acc[2] += s;
-            acc[3] += s * s;
-            acc[4] += m;
-            acc[5] += m * m;
-            i = j;
-        }
+        add_walk_bins(&mut self.bin, exits, |[s, m, u]| [s + m + u, s, m]);
         add_face(&mut self.reflectance, top);
         add_face(&mut self.transmittance, bottom);
     }

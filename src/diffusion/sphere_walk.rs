@@ -74,8 +74,8 @@ use crate::phase::{HenyeyGreenstein, PhaseFunction};
 use crate::sampling::Pcg32;
 
 use super::reference::{
-    check_walk, diffuse_transmittance, radial_bins, uniform_sphere, Estimate, RadialBin, CHUNK,
-    ROULETTE_WEIGHT,
+    add_walk_bins, check_walk, diffuse_transmittance, merge_bins, radial_bins, uniform_sphere,
+    Estimate, RadialBin, CHUNK, ROULETTE_WEIGHT,
 };
 use super::DiffusionError;
 
@@ -229,11 +229,7 @@ impl Sums {
     }
 
     fn add(&mut self, other: &Sums) {
-        for (a, b) in self.bin.iter_mut().zip(&other.bin) {
-            for k in 0..6 {
-                a[k] += b[k];
-            }
-        }
+        merge_bins(&mut self.bin, &other.bin);
         for k in 0..10 {
             self.exit[k] += other.exit[k];
         }
@@ -247,28 +243,9 @@ impl Sums {
     /// Add one walk's per-bin exits (bins may repeat), its exits by class and its
     /// absorbed weight.
     fn add_walk(&mut self, exits: &mut [(usize, Classes)], out: Classes, absorbed: f64) {
-        exits.sort_unstable_by_key(|e| e.0);
-        let mut i = 0;
-        while i < exits.len() {
-            let b = exits[i].0;
-            let mut c: Classes = [0.0; 4];
-            let mut j = i;
-            while j < exits.len() && exits[j].0 == b {
-                for (a, x) in c.iter_mut().zip(exits[j].1) {
-                    *a += x;
-                }
-                j += 1;
-            }
-            let (t, s, m) = (c[0] + c[1] + c[2] + c[3], c[0], c[1] + c[2]);
-            let acc = &mut self.bin[b];
-            acc[0] += t;
-            acc[1] += t * t;
-            acc[2] += s;
-            acc[3] += s * s;
-            acc[4] += m;
-            acc[5] += m * m;
-            i = j;
-        }
+        add_walk_bins(&mut self.bin, exits, |c| {
+            [c[0] + c[1] + c[2] + c[3], c[0], c[1] + c[2]]
+        });
         let t: f64 = out.iter().sum();
         self.exit[0] += t;
         self.exit[1] += t * t;
