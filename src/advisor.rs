@@ -1367,17 +1367,9 @@ mod tests {
         assert!(thin.transport_advice.cheap_error.unwrap() > 1.0);
     }
 
-    #[test]
-    fn low_albedo_rules_out_the_standard_dipole_not_the_better_one() {
-        // alpha' = 0.3, semi-infinite: plots/README.md has the standard dipole + single
-        // scattering +96 % off in total reflectance and the better dipole +5 % (most of
-        // the light is singly scattered, which the renderer adds exactly). Of the
-        // object's light (the boundary's own reflection, 1 - T_avg = 6 % at eta 1.3,
-        // is comparable to the 10 % the medium sends back) that is 26 % and under 10 %:
-        // the standard dipole is out at a tolerance of 15 %, the better one in. The
-        // advisor picks by measurement, not by an albedo threshold.
-        let o = AdvisorOptions::quick(0.15).unwrap();
-        let a = advise_medium(&case(grey(0.7, 0.3, 0.0), f64::INFINITY), &o).unwrap();
+    /// The standard dipole more than 20 % off, the better one under 10 %, and the
+    /// advice the better one.
+    fn standard_dipole_out_better_dipole_in(a: &Advice) {
         let tc = &a.transport_criterion;
         let (sd, bd) = (
             tc.model(ModelKind::StandardDipole).unwrap().error,
@@ -1391,6 +1383,20 @@ mod tests {
             "{}",
             a.reason
         );
+    }
+
+    #[test]
+    fn low_albedo_rules_out_the_standard_dipole_not_the_better_one() {
+        // alpha' = 0.3, semi-infinite: plots/README.md has the standard dipole + single
+        // scattering +96 % off in total reflectance and the better dipole +5 % (most of
+        // the light is singly scattered, which the renderer adds exactly). Of the
+        // object's light (the boundary's own reflection, 1 - T_avg = 6 % at eta 1.3,
+        // is comparable to the 10 % the medium sends back) that is 26 % and under 10 %:
+        // the standard dipole is out at a tolerance of 15 %, the better one in. The
+        // advisor picks by measurement, not by an albedo threshold.
+        let o = AdvisorOptions::quick(0.15).unwrap();
+        let a = advise_medium(&case(grey(0.7, 0.3, 0.0), f64::INFINITY), &o).unwrap();
+        standard_dipole_out_better_dipole_in(&a);
     }
 
     #[test]
@@ -1486,19 +1492,7 @@ mod tests {
         // boundary's reflection: 26 % and under 10 %).
         let o = AdvisorOptions::quick(0.15).unwrap();
         let a = advise_medium(&sphere(grey(0.7, 0.3, 0.0), 50.0), &o).unwrap();
-        let tc = &a.transport_criterion;
-        let (sd, bd) = (
-            tc.model(ModelKind::StandardDipole).unwrap().error,
-            tc.model(ModelKind::BetterDipole).unwrap().error,
-        );
-        assert!(sd > 0.2, "standard dipole {sd}");
-        assert!(bd < 0.1, "better dipole {bd}");
-        assert_eq!(
-            a.transport,
-            Transport::Diffusion(ModelKind::BetterDipole),
-            "{}",
-            a.reason
-        );
+        standard_dipole_out_better_dipole_in(&a);
     }
 
     #[test]
