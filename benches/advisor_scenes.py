@@ -49,12 +49,12 @@ import argparse
 import json
 import math
 import os
-import resource
-import subprocess
-import time
+import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.normpath(os.path.join(HERE, ".."))
+sys.path.insert(0, os.path.join(HERE, "mitsuba"))
+from side_by_side import camera_rays, timed_run  # noqa: E402
 MODELS = ["dipole", "better-dipole", "directional-dipole"]
 
 
@@ -72,12 +72,7 @@ def rel(path):
 
 def run(cmd):
     """Run `cmd`; return (stdout, CPU seconds of the child, wall seconds)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    wall0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    wall = time.perf_counter() - wall0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    proc, cpu, wall = timed_run(cmd)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{proc.stderr.strip()}")
     return proc.stdout, cpu, wall
@@ -203,27 +198,6 @@ def matrix_of(steps):
             raise SystemExit(f"transform step {kind!r} not handled")
         m = t @ m
     return m
-
-
-def camera_rays(cam, width, height):
-    """Eye and unit directions (H x W x 3) of the pixel centres; image right = dir x up,
-    as ours and Mitsuba's lookat."""
-    import numpy as np
-
-    eye, target, up = (np.array(cam[k], dtype=float) for k in ("eye", "look_at", "up"))
-    fwd = (target - eye) / np.linalg.norm(target - eye)
-    right = np.cross(fwd, up)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, fwd)
-    t = math.tan(math.radians(cam.get("fov_deg", 40.0)) / 2)
-    axis = cam.get("fov_axis", "y")
-    if axis not in ("x", "y"):
-        raise SystemExit(f"camera.fov_axis {axis!r}: only x and y are handled")
-    tx, ty = (t, t * height / width) if axis == "x" else (t * width / height, t)
-    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tx
-    ys = (1 - (np.arange(height) + 0.5) / height * 2) * ty
-    d = fwd[None, None, :] + xs[None, :, None] * right + ys[:, None, None] * true_up
-    return eye, d / np.linalg.norm(d, axis=2, keepdims=True)
 
 
 def regions(scene_path, width, height, margin):

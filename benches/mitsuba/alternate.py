@@ -40,15 +40,13 @@ import argparse
 import json
 import math
 import os
-import resource
-import subprocess
 import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.normpath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
-from side_by_side import build_ours, load_scene, read_exr  # noqa: E402
+from side_by_side import build_ours, camera_rays, load_scene, read_exr, timed_run  # noqa: E402
 
 
 def log(msg):
@@ -62,20 +60,7 @@ def sphere_masks(scene_json, width, height):
 
     with open(scene_json) as f:
         scene = json.load(f)
-    cam = scene["camera"]
-    if cam.get("fov_axis", "y") not in ("x", "y"):
-        raise SystemExit(f"{scene_json}: camera.fov_axis {cam['fov_axis']!r}: only x and y are handled")
-    eye, target, up = (np.array(cam[k], dtype=float) for k in ("eye", "look_at", "up"))
-    fwd = (target - eye) / np.linalg.norm(target - eye)
-    right = np.cross(fwd, up)
-    right /= np.linalg.norm(right)
-    true_up = np.cross(right, fwd)
-    t = math.tan(math.radians(cam.get("fov_deg", 40.0)) / 2)
-    tx, ty = (t, t * height / width) if cam.get("fov_axis", "y") == "x" else (t * width / height, t)
-    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tx
-    ys = (1 - (np.arange(height) + 0.5) / height * 2) * ty
-    d = fwd[None, None, :] + xs[None, :, None] * right + ys[:, None, None] * true_up
-    d /= np.linalg.norm(d, axis=2, keepdims=True)
+    eye, d = camera_rays(scene["camera"], width, height)
     best = np.full((height, width), np.inf)
     owner = np.full((height, width), -1)
     names = []
@@ -175,14 +160,9 @@ def main():
                "--width", str(args.width), "--height", str(args.height), "--out", out, "--quiet"]
         if args.threads:
             cmd += ["--threads", str(args.threads)]
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        wall0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - wall0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        proc, cpu, wall = timed_run(cmd)
         if proc.returncode != 0:
             raise SystemExit(f"`{' '.join(cmd)}` failed: {proc.stderr.strip()}")
-        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         return out, wall, cpu
 
     runners = {"mitsuba": run_mitsuba, "microscatter": run_microscatter}

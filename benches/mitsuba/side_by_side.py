@@ -254,15 +254,43 @@ def run_ours(exe, scene, spp, depth, out, threads, seed, integrator="path", size
         cmd += ["--width", str(size[0]), "--height", str(size[1])]
     if threads:
         cmd += ["--threads", str(threads)]
+    proc, cpu, wall = timed_run(cmd)
+    if proc.returncode != 0:
+        return None, " | ".join((proc.stderr or proc.stdout).strip().splitlines()[-3:])
+    return {"seed": seed, "wall_s": wall, "cpu_s": cpu}, None
+
+
+def timed_run(cmd):
+    """Run `cmd` with its output captured; return (the completed process, CPU seconds of
+    the child: user + sys from getrusage, wall seconds)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     wall0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - wall0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    if proc.returncode != 0:
-        return None, " | ".join((proc.stderr or proc.stdout).strip().splitlines()[-3:])
-    return {"seed": seed, "wall_s": wall, "cpu_s": cpu}, None
+    return proc, cpu, wall
+
+
+def camera_rays(cam, width, height):
+    """Eye and unit directions (H x W x 3) of the pixel centres of a scene's camera
+    (our JSON `camera`); image right = dir x up, as ours and Mitsuba's lookat."""
+    import numpy as np
+
+    eye, target, up = (np.array(cam[k], dtype=float) for k in ("eye", "look_at", "up"))
+    fwd = (target - eye) / np.linalg.norm(target - eye)
+    right = np.cross(fwd, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, fwd)
+    t = math.tan(math.radians(cam.get("fov_deg", 40.0)) / 2)
+    axis = cam.get("fov_axis", "y")
+    if axis not in ("x", "y"):
+        raise SystemExit(f"camera.fov_axis {axis!r}: only x and y are handled")
+    tx, ty = (t, t * height / width) if axis == "x" else (t * width / height, t)
+    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tx
+    ys = (1 - (np.arange(height) + 0.5) / height * 2) * ty
+    d = fwd[None, None, :] + xs[None, :, None] * right + ys[:, None, None] * true_up
+    return eye, d / np.linalg.norm(d, axis=2, keepdims=True)
 
 
 # ---------------------------------------------------------------------------------------
